@@ -303,14 +303,12 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
         model = BuildingModel(spec, settings)
         case = f"{name} ({model.n_zones} zones, {model.n_states} states), envelope"
         stepper = model.stepper(3600.0)
-        x, out, nodes = np.full(model.n_states, 21.0), np.empty(model.n_states), np.empty(model.n_states)
+        x, out = np.full(model.n_states, 21.0), np.empty(model.n_states)
         q_air = np.zeros(model.n_zones)
 
         def run() -> None:
             for k in range(budget.steps):
-                t = 3600.0 * (k % 8760)
-                model.node_heat(t, x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air=q_air, out=nodes)
-                stepper.step(x, 15.0, 15.0, 300.0, nodes, 120.0, out=out)
+                stepper.advance(3600.0 * (k % 8760), x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air, 120.0, out=out)
 
         rows.append(_row("envelope", case, "model step with node heat", "us",
                          [s * 1e6 / budget.steps for s in _timed(run, budget.repeats)], 1.0, budget.bear_us,

@@ -117,7 +117,7 @@ def test_energy_is_conserved_over_a_year():
     """Sum over a year of every heat flow (gains, solar, sky, boundaries) = change in stored heat, to 1e-6."""
     rng = np.random.default_rng(3)
     model = BuildingModel(two_zone_spec(), ENVELOPE)
-    net, gains = model.envelope.net, model._gains
+    net, gains = model.envelope.net, model.gains
     dt = 3600.0
     stepper = model.stepper(dt)
     n, p = model.n_states, model.ss.n_inputs

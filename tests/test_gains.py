@@ -10,6 +10,7 @@ import pytest
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.model.envelope import SCHEDULES_KEY, EnvelopeData
 from bear_fmu.model.gains import Schedules
+from bear_fmu.model.grid import grid_building
 from bear_fmu.model.occupancy import sensible_heat
 from envelope_cases import HOURS, two_zone_envelope, two_zone_spec
 
@@ -35,7 +36,7 @@ def _model(schedules: Schedules | None = None) -> BuildingModel:
 
 def _full_heat(model: BuildingModel, x: np.ndarray, *args, **kwargs) -> np.ndarray:
     """Heat per node of the full network (W) for one step."""
-    gains = model._gains
+    gains = model.gains
     src, direct = gains.sources(0.0, x, *args, **kwargs)
     q = gains.W_full @ src
     q[: model.n_zones] += direct
@@ -112,7 +113,7 @@ def test_transmitted_beam_lands_on_the_floor():
     model = _model(_flat_schedules())
     x = np.full(model.n_states, 20.0)
     t_noon = 12 * 3600.0
-    gains = model._gains
+    gains = model.gains
     src, _ = gains.sources(t_noon, x, 20.0, 20.0, 0.0, 800.0, 0.0, people=False)
     q = gains.W_full @ src
     (floor_in,) = _nodes(model, "A_floor:in[A]")
@@ -135,7 +136,26 @@ def test_batched_node_heat_equals_one_copy_at_a_time():
     t = np.array([0.0, 9.5 * 3600, 13 * 3600.0, 200 * 86400.0 + 3600])
     t_out, ghi, dni, dhi = rng.uniform(0, 30, 4), rng.uniform(0, 800, 4), rng.uniform(0, 800, 4), rng.uniform(0, 200, 4)
     q_air = rng.uniform(-1000, 1000, (4, 2))
-    batch = model._gains.node_heat(t, X, t_out, 12.0, ghi, dni, dhi, q_air=q_air)
+    batch = model.gains.node_heat(t, X, t_out, 12.0, ghi, dni, dhi, q_air=q_air)
     for i in range(4):
         one = model.node_heat(t[i], X[i], t_out[i], 12.0, ghi[i], dni[i], dhi[i], q_air=q_air[i])
         np.testing.assert_allclose(batch[i], one, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("physics", ["envelope", "paper"])
+def test_advance_is_node_heat_then_step(physics):
+    """The fused step (sources straight into one matrix) is the node-heat step, with occupants and flags."""
+    spec = two_zone_spec() if physics == "envelope" else grid_building(2)
+    model = BuildingModel(spec, ModelSettings(physics=physics, full_occ=(1.0, 2.0)))
+    stepper = model.stepper(900.0)
+    rng = np.random.default_rng(7)
+    for t in (0.0, 9.25 * 3600, 13.5 * 3600, 180 * 86400.0 + 1800):
+        x = rng.uniform(15.0, 35.0, model.n_states)  # zone B above and below its fan's 24 C limit
+        q_air = rng.uniform(-2000.0, 2000.0, 2)
+        occupants = rng.uniform(0.0, 5.0, 2)
+        weather = (rng.uniform(-5, 35), 12.0, rng.uniform(0, 800), rng.uniform(0, 800), rng.uniform(0, 200))
+        for flags in ((True, True), (False, True), (True, False)):
+            q = model.node_heat(t, x, *weather, q_air=q_air, internal_gains=flags[0], people=flags[1])
+            want = stepper.step(x, *weather[:3], q, 110.0, occupants)
+            got = stepper.advance(t, x, *weather, q_air, 110.0, occupants, *flags)
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-10)

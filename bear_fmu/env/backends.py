@@ -48,9 +48,6 @@ class NativeBackend(Backend):
     def __init__(self, model: BuildingModel, dt: float):
         n, m = model.n_states, model.n_zones
         self._stepper = model.stepper(dt)
-        # The other physics take their gains inside the step: node_heat would only pad the HVAC heat.
-        self._node_heat = model.node_heat if model.envelope is not None else None
-        self._q = np.zeros(n)
         self._states = (np.zeros(n), np.zeros(n))
         self._zones = (self._states[0][:m], self._states[1][:m])
         self._i = 0
@@ -65,11 +62,8 @@ class NativeBackend(Backend):
              q_hvac: np.ndarray) -> np.ndarray:
         """One step; the zone temperatures."""
         i, j = self._i, 1 - self._i
-        x = self._states[i]
-        q = q_hvac
-        if self._node_heat is not None:
-            q = self._node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=q_hvac, out=self._q)
-        self._stepper.step(x, t_out, t_ground, ghi, q, activity, out=self._states[j])
+        self._stepper.advance(t, self._states[i], t_out, t_ground, ghi, dni, dhi, q_hvac, activity,
+                              out=self._states[j])
         self._i = j
         return self._zones[j]
 

@@ -17,8 +17,7 @@ import pandas as pd
 from gymnasium import spaces
 
 from ..model import BuildingModel, BuildingSpec, ModelSettings
-from ..model.envelope import ENVELOPE_KEY, SCHEDULES_KEY
-from ..model.gains import HOUR_S, Schedules, people_sensible_heat
+from ..model.envelope import ENVELOPE_KEY
 from ..model.occupancy import sensible_heat, sensible_heat_nonlinear
 from ..model.statespace import N_WEATHER_INPUTS
 from ..simulation import YEAR_START
@@ -437,7 +436,6 @@ class BuildingTask:
         self.rows = self.forcing.rows()
         self.times = np.arange(len(self.forcing)) * self.settings.dt  # s since 1 January 00:00, per step
         if self.envelope:
-            self.people, self.people_activity = self._scheduled_people()
             self.state_low, self.state_high = envelope_state_bounds(self)
         else:
             self.state_low, self.state_high = state_bounds(self.model, self.forcing, self.x0)
@@ -447,21 +445,10 @@ class BuildingTask:
         else:
             self.action_space = spaces.Box(-1.0, 1.0, shape=(m,), dtype=np.float32)
 
-    def _scheduled_people(self) -> tuple[np.ndarray, np.ndarray]:
-        """People and activity (W/person) per step and zone (zone order) from the spec's hourly schedules."""
-        schedules = Schedules.from_dict(self.spec.extra[SCHEDULES_KEY])
-        column = {z.casefold(): i for i, z in enumerate(schedules.zones)}
-        cols = [column[z.casefold()] for z in self.model.zone_names]
-        hours = (self.times // HOUR_S).astype(int) % schedules.n_hours
-        return (np.ascontiguousarray(schedules.occupants[hours][:, cols], dtype=float),
-                np.ascontiguousarray(schedules.activity[hours][:, cols], dtype=float))
-
     def people_heat(self, j: int | np.ndarray, T: np.ndarray) -> np.ndarray:
-        """Scheduled occupants' sensible heat per zone (W) at step(s) j and zone air temperatures T (envelope).
-
-        As the model's gains count it: people x EnergyPlus's polynomial, clipped to [0, activity].
-        """
-        return people_sensible_heat(self.people[j], self.people_activity[j], T)
+        """Scheduled occupants' sensible heat per zone (W) at step(s) j and zone air temperatures T (envelope),
+        as the model's gains count it."""
+        return self.model.gains.people_heat(self.times[j], T)
 
     def initial_state(self, T_start: float | Sequence[float] | np.ndarray) -> np.ndarray:
         """The state from zone temperatures (degC): a value for all zones or one a zone; mass nodes at
@@ -512,7 +499,7 @@ class BuildingTask:
         t_lo, t_hi = self.state_low[:m].mean(), self.state_high[:m].mean()
         if self.envelope:
             low[lay.occupants] = 0.0
-            high[lay.occupants] = (self.people * self.people_activity).max(axis=0)
+            high[lay.occupants] = self.model.gains.people_peak()
         elif np.isfinite(t_lo) and np.isfinite(t_hi):
             q_lo, q_hi = _quadratic_range(self.occupant_heat, activities, t_lo, t_hi)
             w = self.occupant_weights

@@ -98,6 +98,11 @@ class BuildingModel:
         return self.zone_spread() @ t
 
     @property
+    def gains(self) -> EnvelopeGains | None:
+        """The envelope physics' gains (schedules, occupants, airflows, solar); None under the other physics."""
+        return self._gains
+
+    @property
     def n_zones(self) -> int:
         """Number of zones."""
         return self.network.n_zones
@@ -133,20 +138,22 @@ class BuildingModel:
         return n * sensible_heat(activity, float(np.mean(x[: self.n_zones])))
 
 
-def _transition(model: BuildingModel, d: DiscreteStateSpace) -> np.ndarray:
-    """F with x' = F z, z = [x, T_out, T_ground, ghi, q_nl, Q]: the steppers' one matrix.
+def _transition(model: BuildingModel, d: DiscreteStateSpace, heat_map: np.ndarray | None = None) -> np.ndarray:
+    """F with x' = F z, z = [x, T_out, T_ground, ghi, q_nl, h], h the heat per state node (heat_map None) or
+    the heat vector that heat_map takes to it: the steppers' one matrix.
 
     The nominal occupants' nonlinear heat enters as one column: B_heat @ n_nom per W/person.
     """
     b_heat = d.B_d[:, N_WEATHER_INPUTS:]
     return np.hstack([d.A_d, d.B_d[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None],
-                      b_heat])
+                      b_heat if heat_map is None else b_heat @ heat_map])
 
 
 class Stepper:
     """Steps one building: x' = F z with z = [x, T_out, T_ground, ghi, q_nl, Q], buffers preallocated.
 
     Q holds one heat flow per state node in W (zone air nodes first); a shorter q fills the first nodes.
+    `advance` adds the model's own gains (the envelope physics' schedules, airflows and solar) in the same step.
     """
 
     def __init__(self, model: BuildingModel, d: DiscreteStateSpace):
@@ -162,6 +169,43 @@ class Stepper:
         self._heat_air = self._heat[:m]
         self._occ = np.zeros(m)
         self._inv_m = 1.0 / m
+        self._gains = model._gains
+        if self._gains is not None:
+            # The envelope's step takes its sources and air-node heat, not a heat flow per node:
+            # x' = F_g [x, T_out, T_ground, ghi, q_nl, sources, q_air], B_heat @ [W | I_air] folded into F_g.
+            g = self._gains
+            heat_map = np.zeros((n, g.size - n - 4))
+            heat_map[:, : g.W.shape[1]] = g.W
+            heat_map[np.arange(m), g.W.shape[1] + np.arange(m)] = 1.0
+            self._F_g = _transition(model, d, heat_map)
+            self._z_g = np.zeros(g.size)
+            self._x_g, self._air_g, self._heat_air_g = self._z_g[:n], self._z_g[:m], self._z_g[g.air]
+
+    def _occupant_heat(self, z: np.ndarray, heat_air: np.ndarray, activity: float, t_mean: float,
+                       occupants: np.ndarray | None) -> None:
+        """Write the occupants' heat into z: the nominal occupants' column, or these occupants' heat per zone."""
+        q_nl = sensible_heat_nonlinear(activity, t_mean)
+        if occupants is None:
+            z[self.n + 3] = q_nl
+            return
+        # Occupant heat beyond the nominal: n q_nl + (n - n_nom) c4 Tm, without temporaries.
+        z[self.n + 3] = 0.0
+        occ = self._occ
+        np.subtract(occupants, self.full_occ, out=occ)
+        occ *= LINEAR_T * t_mean
+        heat_air += occ
+        np.multiply(occupants, q_nl, out=occ)
+        heat_air += occ
+
+    def _load(self, z: np.ndarray, z_x: np.ndarray, z_air: np.ndarray, x: np.ndarray, t_out: float,
+              t_ground: float, ghi: float) -> float:
+        """Put the state and weather into step vector z (z_x, z_air its state and air views); the mean air temperature."""
+        z_x[:] = x
+        n = self.n
+        z[n] = t_out
+        z[n + 1] = t_ground
+        z[n + 2] = ghi
+        return float(z_air.sum()) * self._inv_m
 
     def step(self, x: np.ndarray, t_out: float, t_ground: float, ghi: float, q: np.ndarray | None = None,
              activity: float = 120.0, occupants: np.ndarray | None = None,
@@ -171,12 +215,7 @@ class Stepper:
         occupants (people per zone) replaces the nominal full_occ for this step.
         """
         z, n = self._z, self.n
-        self._x[:] = x
-        t_mean = float(self._air.sum()) * self._inv_m
-        q_nl = sensible_heat_nonlinear(activity, t_mean)
-        z[n] = t_out
-        z[n + 1] = t_ground
-        z[n + 2] = ghi
+        t_mean = self._load(z, self._x, self._air, x, t_out, t_ground, ghi)
         heat = self._heat
         if q is None:
             heat.fill(0.0)
@@ -185,20 +224,30 @@ class Stepper:
         else:
             heat.fill(0.0)
             heat[: len(q)] = q
-        if occupants is None:
-            z[n + 3] = q_nl
-        else:
-            # Occupant heat beyond the nominal: n q_nl + (n - n_nom) c4 Tm, without temporaries.
-            z[n + 3] = 0.0
-            occ = self._occ
-            np.subtract(occupants, self.full_occ, out=occ)
-            occ *= LINEAR_T * t_mean
-            self._heat_air += occ
-            np.multiply(occupants, q_nl, out=occ)
-            self._heat_air += occ
+        self._occupant_heat(z, self._heat_air, activity, t_mean, occupants)
         if out is None:
             return self.F @ z
         return np.dot(self.F, z, out=out)
+
+    def advance(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float = 0.0,
+                dhi: float = 0.0, q_air: np.ndarray | None = None, activity: float = 120.0,
+                occupants: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,
+                out: np.ndarray | None = None) -> np.ndarray:
+        """Next state after dt from the step starting at t s (since 1 January 00:00), with the model's own gains.
+
+        The same as `step` with q = model.node_heat(t, x, ..., q_air, internal_gains, people) (q_air: heat per
+        zone air node in W), in one matrix product under the envelope physics; the other physics take q_air.
+        """
+        g = self._gains
+        if g is None:
+            return self.step(x, t_out, t_ground, ghi, q_air, activity, occupants, out)
+        z = self._z_g
+        t_mean = self._load(z, self._x_g, self._air_g, x, t_out, t_ground, ghi)
+        g.fill(z, t, dni, dhi, q_air, internal_gains, people)
+        self._occupant_heat(z, self._heat_air_g, activity, t_mean, occupants)
+        if out is None:
+            return self._F_g @ z
+        return np.dot(self._F_g, z, out=out)
 
 
 class BatchStepper:
@@ -246,10 +295,9 @@ def simulate(model: BuildingModel, x0: np.ndarray, t_out: np.ndarray, t_ground: 
     dni = zero if dni is None else dni
     dhi = zero if dhi is None else dhi
     heat = np.zeros((k, model.n_zones)) if q is None else np.broadcast_to(q, (k, model.n_zones))
-    nodes = np.empty(model.n_states)
     x = np.empty((k + 1, model.n_states))
     x[0] = x0
     for i in range(k):
-        model.node_heat(t0 + i * dt, x[i], t_out[i], t_ground[i], ghi[i], dni[i], dhi[i], q_air=heat[i], out=nodes)
-        stepper.step(x[i], t_out[i], t_ground[i], ghi[i], nodes, act[i], out=x[i + 1])
+        stepper.advance(t0 + i * dt, x[i], t_out[i], t_ground[i], ghi[i], dni[i], dhi[i], heat[i], act[i],
+                        out=x[i + 1])
     return x

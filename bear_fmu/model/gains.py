@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .envelope import EnvelopeModel, decode_array, encode_array
-from .occupancy import sensible_heat
+from .occupancy import sensible_heat_in_t
 
 HOUR_S = 3600.0
 SCHEDULE_FIELDS = ("convective", "radiant", "shortwave", "occupants", "activity", "infiltration")
@@ -68,8 +68,16 @@ class Ventilation:
 
     def running(self, t_zone: float | np.ndarray, t_out: float | np.ndarray) -> bool | np.ndarray:
         """Whether the flow runs at these temperatures (degC; arrays give one answer per element)."""
-        return ((self.min_indoor <= t_zone) & (t_zone <= self.max_indoor) & (self.min_outdoor <= t_out)
-                & (t_out <= self.max_outdoor) & (t_zone - t_out >= self.delta))
+        return _runs(t_zone, t_out, *(getattr(self, k) for k in LIMITS))
+
+
+LIMITS = ("min_indoor", "max_indoor", "min_outdoor", "max_outdoor", "delta")
+
+
+def _runs(t_zone, t_out, min_indoor, max_indoor, min_outdoor, max_outdoor, delta):
+    """Whether ventilation with these limits (degC, see Ventilation) runs; elementwise on arrays."""
+    return ((min_indoor <= t_zone) & (t_zone <= max_indoor) & (min_outdoor <= t_out) & (t_out <= max_outdoor)
+            & (t_zone - t_out >= delta))
 
 
 @dataclass(frozen=True, eq=False)
@@ -172,6 +180,17 @@ def _column(value: float | np.ndarray) -> float | np.ndarray:
     return value[:, None] if np.ndim(value) else value
 
 
+def _hour(t: float | np.ndarray, n: int) -> tuple:
+    """The row k of an n-hour series repeating over the years that holds t s, and the share of hour k gone."""
+    if np.ndim(t) == 0:  # one copy: Python floats cost a fraction of numpy scalars
+        h = float(t) / HOUR_S % n
+        k = int(h)
+        return k % n, h - k
+    h = np.asarray(t, dtype=float) / HOUR_S % n
+    k = h.astype(int)
+    return k % n, h - k
+
+
 def _reorder(keys_have: tuple, keys_want: tuple, what: str) -> np.ndarray:
     """Column indices taking `keys_have` order to `keys_want` order (every wanted key must be present)."""
     have = {tuple(k): i for i, k in enumerate(keys_have)}
@@ -182,13 +201,13 @@ def _reorder(keys_have: tuple, keys_want: tuple, what: str) -> np.ndarray:
 
 
 
-def people_sensible_heat(occupants: np.ndarray, activity: np.ndarray, t_air: np.ndarray) -> np.ndarray:
-    """Occupants' sensible heat per zone in W: people x EnergyPlus's polynomial at the zone air (degC),
-    clipped to [0, activity] W/person."""
-    return occupants * np.minimum(np.maximum(sensible_heat(activity, t_air), 0.0), activity)
-
 class EnvelopeGains:
-    """Assembles the heat per state node (W) of an envelope model for a step, of one copy or a batch."""
+    """Assembles the heat per state node (W) of an envelope model for a step, of one copy or a batch.
+
+    It works on a step vector z = [x (n) | T_out, T_ground, ghi | q_nl | sources (S) | air heat (m)], the
+    layout of `Stepper.advance`: `fill` writes the sources and the heat added at the air nodes from the state
+    and weather already in z, so one matrix takes z to the next state without a vector per node in between.
+    """
 
     def __init__(self, model: EnvelopeModel, zone_names: list[str], schedules: Schedules | None,
                  solar: SolarGeometry | None):
@@ -203,35 +222,147 @@ class EnvelopeGains:
         self.W_full = np.hstack([model.zones.convective, model.zones.radiant, model.zones.shortwave, s.opaque,
                                  s.window_beam, s.window_diffuse, s.sky_loss[:, None]])  # full network nodes
         self.W = np.ascontiguousarray(model.net.inject @ self.W_full)  # states
-        self._o = slice(3 * m, 3 * m + og)
-        self._wb = slice(3 * m + og, 3 * m + og + wg)
-        self._wd = slice(3 * m + og + wg, 3 * m + og + 2 * wg)
+        n_src = self.W.shape[1]
+        self.src = slice(n + 4, n + 4 + n_src)  # in z
+        self.air = slice(n + 4 + n_src, n + 4 + n_src + m)
+        self.size = n + 4 + n_src + m
+        self._sun = slice(n + 4 + 3 * m, n + 4 + 3 * m + og + 2 * wg)
+        self._internal = slice(n + 4, n + 4 + 3 * m)
         self._has_sun = og + wg > 0
         self.f_rad = model.people_radiant_fraction
         self.g_mean = model.infiltration_mean
         self._f_conv = 1.0 - self.f_rad
         self._W_T = np.ascontiguousarray(self.W.T)
-        # The air nodes' balance: G_a T_0 = q_a - sum_j G_aj x_j (j not a) + b_out T_out + b_ground T_ground.
+        # The air nodes' balance: G_a T_0 = q_a - sum_j G_aj x_j (j not a) + b_out T_out + b_ground T_ground,
+        # q_a the sources' and the direct heat at the air node: T_0 = z @ H.T.
         self.g_air = np.diag(model.net.G)[:m].copy()  # W/K
         rows = model.net.G[:m].copy()
         rows[np.arange(m), np.arange(m)] = 0.0
-        self._g_rows_T = np.ascontiguousarray(rows.T)
-        self._W_air_T = np.ascontiguousarray(self.W[:m].T)
-        self._b_out, self._b_ground = model.net.b_out[:m].copy(), model.net.b_ground[:m].copy()
+        h = np.zeros((m, self.size))
+        h[:, :n] = -rows
+        h[:, n], h[:, n + 1] = model.net.b_out[:m], model.net.b_ground[:m]
+        h[:, self.src] = self.W[:m]
+        h[:, self.air] = np.eye(m)
+        self._H_T = np.ascontiguousarray((h / self.g_air[:, None]).T)
         if schedules is not None:
             cols = _reorder(tuple((z.casefold(),) for z in schedules.zones),
                             tuple((z.casefold(),) for z in zone_names), "schedule zone")
-            self._sched = {k: np.ascontiguousarray(getattr(schedules, k)[:, cols]) for k in SCHEDULE_FIELDS}
+            pick = {k: np.ascontiguousarray(getattr(schedules, k)[:, cols]) for k in SCHEDULE_FIELDS}
+            self._gains_h = np.hstack([pick["convective"], pick["radiant"], pick["shortwave"]])
+            self._occupants, self._activity = pick["occupants"], pick["activity"]
+            self._occupied = self._occupants.any(axis=1)
+            # People's heat a0 + a1 T + a2 T^2 per zone and hour, clipped to [0, activity] (people_heat).
+            self._people_poly = np.ascontiguousarray(np.stack(sensible_heat_in_t(self._activity), axis=1))
+            self._dg = pick["infiltration"] - self.g_mean  # W/K beyond the state matrix's mean
+            self._airflow_share = self._dg * self.g_air / (self.g_air + self._dg)
             self._n_hours = schedules.n_hours
             self._sky = schedules.sky_deficit
             index = {z.casefold(): i for i, z in enumerate(zone_names)}
-            self._vents = [(index[v.zone.casefold()], v) for v in schedules.ventilation]
+            vents = schedules.ventilation
+            self._vents = bool(vents)
+            # All ventilation objects at once: their zones, limits (one row per limit) and hourly conductances,
+            # and the map adding each object's flow to its zone's.
+            self._vent_zone = np.array([index[v.zone.casefold()] for v in vents], dtype=int)
+            self._vent_limits = [np.array([getattr(v, k) for v in vents]) for k in LIMITS]
+            self._vent_g = np.stack([v.conductance for v in vents], axis=1) if vents else None
+            self._vent_map = np.zeros((len(vents), m))
+            self._vent_map[np.arange(len(vents)), self._vent_zone] = 1.0
         if solar is not None:
             io = _reorder(solar.opaque_keys, model.opaque_groups, "opaque")
             iw = _reorder(solar.window_keys, model.window_groups, "window")
-            self._ob, self._osky, self._ognd = solar.opaque_beam[:, io], solar.opaque_sky[io], solar.opaque_ground[io]
-            self._wbm, self._wsky, self._wgnd = solar.window_beam[:, iw], solar.window_sky[iw], solar.window_ground[iw]
-            self._solar_hours = solar.opaque_beam.shape[0]
+            beam = np.hstack([solar.opaque_beam[:, io], solar.window_beam[:, iw], np.zeros((solar.opaque_beam.shape[0],
+                                                                                           wg))])
+            fixed = np.concatenate([solar.opaque_sky[io], np.zeros(wg), solar.window_sky[iw]]), \
+                np.concatenate([solar.opaque_ground[io], np.zeros(wg), solar.window_ground[iw]])
+            # Per hour i, the rows that (DNI, DNI f, DHI, GHI) weight: the beam factors at i, their change to
+            # the next hour (linear in time within the hour), and the sky and ground view factors.
+            self._sun_h = np.ascontiguousarray(np.stack(
+                [beam, np.roll(beam, -1, axis=0) - beam, *(np.broadcast_to(v, beam.shape) for v in fixed)], axis=1))
+            self._solar_hours = beam.shape[0]
+        # Schedules and sun positions on the same hours: one hour index serves both.
+        self._shared_hours = (self._has_sun and solar is not None and schedules is not None
+                              and self._solar_hours == self._n_hours)
+
+    def step_vector(self, x: np.ndarray, t_out: float | np.ndarray, t_ground: float | np.ndarray,
+                    ghi: float | np.ndarray) -> np.ndarray:
+        """A new step vector z (see the class) holding the state (degC) and the weather; zeros elsewhere."""
+        z = np.zeros(np.shape(x)[:-1] + (self.size,))
+        n = self.n
+        z[..., :n] = x
+        z[..., n], z[..., n + 1], z[..., n + 2] = t_out, t_ground, ghi
+        return z
+
+    def fill(self, z: np.ndarray, t: float | np.ndarray, dni: float | np.ndarray, dhi: float | np.ndarray,
+             q_air: np.ndarray | None = None, internal_gains: bool = True, people: bool = True) -> None:
+        """Write the sources and the air nodes' heat (q_air, W per zone, and the airflow term) into z, whose
+        state and weather are set, for the step starting at t s; batched z (N, size) with t and the irradiance
+        scalars or (N,)."""
+        m, n = self.m, self.n
+        air = z[..., self.air]
+        if q_air is None:
+            air[...] = 0.0
+        else:
+            air[...] = np.asarray(q_air, dtype=float)[..., :m]
+        if self._has_sun:
+            ghi = z[..., n + 2]
+            if self.solar is None:
+                if np.any(dni) or np.any(dhi) or np.any(ghi):
+                    raise ValueError("this building has sunlit surfaces but no solar geometry "
+                                     "(BuildingSpec.extra['solar']); it cannot take irradiance")
+            else:
+                i, f = hour = _hour(t, self._solar_hours)
+                weights = np.empty(z.shape[:-1] + (1, 4))
+                weights[..., 0, 0] = dni
+                weights[..., 0, 1] = dni * f
+                weights[..., 0, 2] = dhi
+                weights[..., 0, 3] = ghi
+                np.matmul(weights, self._sun_h[i], out=z[..., None, self._sun])
+        if self.schedules is None:
+            return
+        k = hour[0] if self._shared_hours else _hour(t, self._n_hours)[0]
+        t_air, t_out = z[..., :m], z[..., n]
+        src = z[..., self.src]
+        if internal_gains:
+            z[..., self._internal] = self._gains_h[k]
+        else:
+            z[..., self._internal] = 0.0
+        if people and self._occupied[k].any():  # nights and weekends skip the polynomial
+            sens = self._people_in_hour(k, t_air)
+            src[..., :m] += self._f_conv * sens
+            src[..., m:2 * m] += self.f_rad * sens
+        src[..., -1] = self._sky[k]
+        if self._vents:
+            runs = _runs(t_air[..., self._vent_zone], _column(t_out), *self._vent_limits)
+            dg = self._dg[k] + (runs * self._vent_g[k]) @ self._vent_map
+            share = dg * self.g_air / (self.g_air + dg)
+        else:
+            share = self._airflow_share[k]
+        # The air nodes' own balance without the extra airflow gives T_0 (see the module docstring).
+        t0 = z @ self._H_T
+        np.subtract(_column(t_out), t0, out=t0)
+        t0 *= share
+        air += t0
+
+    def _people_in_hour(self, k: int | np.ndarray, t_air: np.ndarray) -> np.ndarray:
+        """Occupants' sensible heat per zone (W) in hour k at zone air t_air (degC)."""
+        poly = self._people_poly[k]
+        sens = poly[..., 2, :] * t_air
+        sens += poly[..., 1, :]
+        sens *= t_air
+        sens += poly[..., 0, :]
+        np.maximum(sens, 0.0, out=sens)
+        np.minimum(sens, self._activity[k], out=sens)
+        sens *= self._occupants[k]
+        return sens
+
+    def people_heat(self, t: float | np.ndarray, t_air: np.ndarray) -> np.ndarray:
+        """The scheduled occupants' sensible heat per zone in W at t s (one value or per copy) and zone air
+        t_air (degC): people x EnergyPlus's polynomial, clipped to [0, activity] W/person."""
+        return self._people_in_hour(_hour(t, self._n_hours)[0], t_air)
+
+    def people_peak(self) -> np.ndarray:
+        """The largest scheduled occupants' heat per zone over the year (W): people x activity."""
+        return (self._occupants * self._activity).max(axis=0)
 
     def sources(self, t: float | np.ndarray, x: np.ndarray, t_out: float | np.ndarray, t_ground: float | np.ndarray,
                 ghi: float | np.ndarray, dni: float | np.ndarray, dhi: float | np.ndarray,
@@ -240,51 +371,9 @@ class EnvelopeGains:
         """The source vector of state x (n,) at t, and the heat added at the zone air nodes beside it (q_air
         and the airflow term, W per zone); W_full @ the source vector is the heat per full-network node (layout
         in __init__). Batched: x (N, n), t and the weather scalars or (N,), q_air (N, zones) give (N, ...)."""
-        m = self.m
-        lead = np.shape(x)[:-1]  # () for one state, (N,) for a batch
-        src = np.zeros(lead + (self.W.shape[1],))
-        direct = np.zeros(lead + (m,))
-        if q_air is not None:
-            direct += np.asarray(q_air, dtype=float)[..., :m]
-        col = _column  # per-copy values as columns (a scalar stays a scalar)
-        if self._has_sun:
-            if self.solar is None:
-                if np.any(dni) or np.any(dhi) or np.any(ghi):
-                    raise ValueError("this building has sunlit surfaces but no solar geometry "
-                                     "(BuildingSpec.extra['solar']); it cannot take irradiance")
-            else:
-                h = np.asarray(t, dtype=float) / HOUR_S % self._solar_hours
-                i = h.astype(int) % self._solar_hours
-                f, j = col(h - i), (i + 1) % self._solar_hours
-                ob, wbm = self._ob, self._wbm
-                src[..., self._o] = (col(dni) * (ob[i] + f * (ob[j] - ob[i])) + col(dhi) * self._osky
-                                     + col(ghi) * self._ognd)
-                src[..., self._wb] = col(dni) * (wbm[i] + f * (wbm[j] - wbm[i]))
-                src[..., self._wd] = col(dhi) * self._wsky + col(ghi) * self._wgnd
-        if self.schedules is None:
-            return src, direct
-        k = (np.asarray(t, dtype=float) // HOUR_S).astype(int) % self._n_hours
-        s = self._sched
-        t_air = x[..., :m]
-        if internal_gains:
-            src[..., :m] = s["convective"][k]
-            src[..., m:2 * m] = s["radiant"][k]
-            src[..., 2 * m:3 * m] = s["shortwave"][k]
-        occupants = s["occupants"][k]
-        if people and occupants.any():  # nights and weekends skip the polynomial
-            act = s["activity"][k]
-            sens = people_sensible_heat(occupants, act, t_air)
-            src[..., :m] += self._f_conv * sens
-            src[..., m:2 * m] += self.f_rad * sens
-        src[..., -1] = self._sky[k]
-        dg = s["infiltration"][k] - self.g_mean
-        for i, v in self._vents:
-            dg[..., i] += np.where(v.running(t_air[..., i], t_out), v.conductance[k], 0.0)
-        # The air nodes' own balance without the extra airflow gives T_0 (see the module docstring).
-        t0 = (src @ self._W_air_T + direct - x @ self._g_rows_T + col(t_out) * self._b_out + col(t_ground)
-              * self._b_ground) / self.g_air
-        direct += dg * self.g_air / (self.g_air + dg) * (col(t_out) - t0)
-        return src, direct
+        z = self.step_vector(x, t_out, t_ground, ghi)
+        self.fill(z, t, dni, dhi, q_air, internal_gains, people)
+        return z[..., self.src], z[..., self.air]
 
     def node_heat(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float,
                   dhi: float, q_air: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,

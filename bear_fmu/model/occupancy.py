@@ -17,6 +17,11 @@ def sensible_heat_nonlinear(m: float | np.ndarray, t: float | np.ndarray) -> flo
     return C1 + C2 * m + C3 * m * m + t * (C5 * m + C6 * m * m) + t * t * (C7 + C8 * m + C9 * m * m)
 
 
+def sensible_heat_in_t(m: float | np.ndarray) -> tuple:
+    """(a0, a1, a2): the sensible heat per person at activity m is a0 + a1 T + a2 T^2 W (T in degC)."""
+    return C1 + C2 * m + C3 * m * m, LINEAR_T + C5 * m + C6 * m * m, C7 + C8 * m + C9 * m * m
+
+
 def sensible_heat(m: float | np.ndarray, t: float | np.ndarray) -> float | np.ndarray:
     """Sensible heat per person in W at activity m (W/person) and air temperature t (degC)."""
     return sensible_heat_nonlinear(m, t) + LINEAR_T * t

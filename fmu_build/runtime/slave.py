@@ -8,11 +8,10 @@ by indexing; those arrays are never rebound. The FMI layer checks values and mod
 return an FMI status (0 ok, 3 error) and queue messages in `messages` as (status, category, text).
 
 One step from t to t+h is the native model's
-    q = model.node_heat(t, x, T_out, T_ground, ghi, dni, dhi, q_air=Q_hvac+Q_other,
-                        internal_gains=scheduled_gains, people=scheduled_occupants)
-    x = model.stepper(h).step(x, T_out, T_ground, ghi, q=q, activity=activity, occupants=occupants)
-with the inputs held at their value at t and the embedded weather sampled at t. Under paper and classic
-node_heat is Q_hvac+Q_other itself. Under the envelope physics it adds the building's hourly schedules
+    x = model.stepper(h).advance(t, x, T_out, T_ground, ghi, dni, dhi, q_air=Q_hvac+Q_other, activity=activity,
+                                 occupants=occupants, internal_gains=scheduled_gains, people=scheduled_occupants)
+(the same as stepping with q = model.node_heat(...) per node) with the inputs held at their value at t and the
+embedded weather sampled at t. Under paper and classic the node heat is Q_hvac+Q_other itself. Under the envelope physics it adds the building's hourly schedules
 (lights and equipment, occupants, infiltration, sky loss) of the year at t and the solar gains of each
 surface; the occupants inputs are people beyond the scheduled ones (their heat BEAR's, at the air node),
 so with the default full_occ = 0 and no inputs an envelope FMU is the free-floating building. The
@@ -150,7 +149,6 @@ class Slave:
         """State vectors of n states; stepped in place (the stepper reads x into its own buffer first), so the view
         of the zones stays valid."""
         self.x = np.empty(n)
-        self._node_q = np.empty(n)  # node_heat's result, per state node
         self._x_zones = self.x[: self.m]
 
     def _set_initial_state(self) -> None:
@@ -251,11 +249,8 @@ class Slave:
         else:
             t_out, t_ground, ghi, dni, dhi = r[i["T_out"]], r[i["T_ground"]], r[i["ghi"]], r[i["dni"]], r[i["dhi"]]
         np.add(self._q_hvac, self._q_other, out=self._q)
-        q = self.model.node_heat(t, self.x, t_out, t_ground, ghi, dni, dhi, q_air=self._q,
-                                 internal_gains=self._scheduled_gains,
-                                 people=self._scheduled_people, out=self._node_q)
-        self._stepper(h).step(self.x, t_out, t_ground, ghi, q=q, activity=r[i["activity"]],
-                              occupants=self._occ, out=self.x)
+        self._stepper(h).advance(t, self.x, t_out, t_ground, ghi, dni, dhi, self._q, r[i["activity"]], self._occ,
+                                 self._scheduled_gains, self._scheduled_people, out=self.x)
         self.time = t + h
         return self.update_outputs()
 
