@@ -21,9 +21,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .model import ModelSettings
+
 # The original BEAR's OfficeMedium env step on this project's machines, as the issues quote it (us).
 BEAR_STEP_US = 44.0
 BUILDINGS = ("OfficeSmall", "OfficeMedium")
+PAPER = ModelSettings(physics="paper")  # the sections set beside BEAR's step run the paper's physics, BEAR's kind
 BATCH_SIZES = (1, 64, 1024)
 SCALING_ZONES = (10, 25, 50, 100, 200)
 
@@ -224,7 +227,7 @@ def bench_fmu(models: dict, budget: Budget) -> list[Row]:
     span = "week" if budget.quick else "year"
     for name, model in models.items():
         for runtime in RUNTIMES:
-            path = fmu_for(name, "Hot_Dry", runtime=runtime)
+            path = fmu_for(name, "Hot_Dry", PAPER, runtime=runtime)
             case = f"{name} ({model.n_zones} zones), {runtime}"
             rows.append(_row("fmu", case, f"hourly {span} through simulate_fmu", "s", fmu_year_s(path, budget)))
             rows.append(_row("fmu", case, "FMPy step, all inputs set, all outputs read", "us",
@@ -244,7 +247,7 @@ def bench_env(models: dict, budget: Budget) -> list[Row]:
     for name, model in models.items():
         case = f"{name} ({model.n_zones} zones)"
         for backend in ("native", "fmu"):
-            env = BearEnv(name, "Hot_Dry", backend=backend)
+            env = BearEnv(name, "Hot_Dry", PAPER, backend=backend)
             action = np.zeros(env.action_space.shape, dtype=np.float32)
 
             def run() -> None:
@@ -256,7 +259,7 @@ def bench_env(models: dict, budget: Budget) -> list[Row]:
             env.close()
             rows.append(_row("env", case, f"{backend} env step", "us", samples, 1.0, budget.bear_us, budget.bear_label))
         for n in VECTOR_SIZES:
-            venv = BearVectorEnv(n, name, "Hot_Dry")
+            venv = BearVectorEnv(n, name, "Hot_Dry", PAPER)
             actions = np.zeros((n,) + venv.single_action_space.shape, dtype=np.float32)
             vsteps = max(10, steps // max(1, n // 64))
 
@@ -294,7 +297,7 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
 
     from .energyplus.envelope import load_envelope_building
     from .env import BearEnv
-    from .model import BuildingModel, ModelSettings
+    from .model import BuildingModel
 
     settings = ModelSettings(physics="envelope")
     rows = []
@@ -375,7 +378,7 @@ def load_models() -> dict:
     from .energyplus.buildings import load_building
     from .model import BuildingModel
 
-    return {name: BuildingModel(load_building(name, progress=False)) for name in BUILDINGS}
+    return {name: BuildingModel(load_building(name, progress=False), PAPER) for name in BUILDINGS}
 
 
 SECTIONS: dict[str, Callable[[dict, Budget], list[Row]]] = {

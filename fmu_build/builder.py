@@ -168,7 +168,9 @@ def prepare(source: BuildingSource, weather: WeatherSource = DEFAULT_WEATHER, se
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime must be one of {RUNTIMES}, not {runtime!r}")
     w, weather_info = _weather(weather)
-    settings = settings or ModelSettings()
+    from bear_fmu.energyplus.envelope import concrete_settings
+
+    settings = concrete_settings(settings, source)
     if settings.physics not in FMU_PHYSICS:
         raise ValueError(f"the FMU supports physics {', '.join(FMU_PHYSICS)}, not {settings.physics!r}")
     ground12 = ground_temperatures(w, monthly=ground)

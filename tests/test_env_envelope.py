@@ -115,7 +115,15 @@ def test_envelope_arguments_are_checked(spec, tucson):
     with pytest.raises(ValueError, match="schedules"):
         _env(spec, tucson, full_occ=[1] * 6)
     with pytest.raises(ValueError, match="warms envelope mass"):
-        BearEnv(spec, tucson, backend="native", warmup_days=1)
+        BearEnv(spec, tucson, backend="native", physics="paper", warmup_days=1)
+
+
+def test_the_default_physics_is_envelope_where_the_spec_carries_it(spec, tucson):
+    from bear_fmu.energyplus.buildings import load_building
+
+    assert BearEnv(spec, tucson, backend="native").task.settings.physics == "envelope"
+    zone_boxes = load_building("OfficeSmall", progress=False)  # the same building without the envelope data
+    assert BearEnv(zone_boxes, tucson, backend="native").task.settings.physics == "paper"
 
 
 def test_fmu_backend_equals_native_at_the_episode_time(spec, tucson):

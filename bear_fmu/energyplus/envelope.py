@@ -48,6 +48,7 @@ from bear_fmu.model.envelope import (
     window_groups,
 )
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
+from bear_fmu.model.settings import AUTO, ModelSettings
 
 TRANSFORM_VERSION = 8  # bump when what an entry holds changes: part of the cache key
 CACHE_NAMESPACE = "envelope"
@@ -397,16 +398,26 @@ def _run_model(model: dict[str, Any], ground12: list[float], period: str, schedu
     return run
 
 
-def default_physics(source: Source) -> str:
-    """The commands' physics for a building: "envelope" where its EnergyPlus model can carry it, else "paper".
+def default_physics(source: Source | BuildingSpec) -> str:
+    """The physics "auto" stands for: "envelope" where the building's EnergyPlus model can carry it, else "paper".
 
     A table report has no constructions or schedules, and the envelope physics takes no zone multipliers;
-    both keep the paper's physics, which needs only the zone boxes.
+    both keep the paper's physics, which needs only the zone boxes. A spec: envelope if it carries the data.
     """
+    if isinstance(source, BuildingSpec):
+        return "envelope" if ENVELOPE_KEY in source.extra else "paper"
     if not (isinstance(source, str) and is_building_type(source)) and Path(source).suffix.lower() in (".htm", ".html"):
         return "paper"
     spec = load_building(source, progress=False)
     return "paper" if any(z.multiplier != 1 for z in spec.zones) else "envelope"
+
+
+def concrete_settings(settings: ModelSettings | None, source: Source | BuildingSpec) -> ModelSettings:
+    """The settings (None: the defaults) with physics "auto" made concrete for this building (`default_physics`)."""
+    settings = settings or ModelSettings()
+    if settings.physics != AUTO:
+        return settings
+    return settings.resolved(default_physics(source) == "envelope")
 
 
 def run_envelope_model(source: Source, weather: Path, ground12: list[float], work: Path, *,

@@ -389,7 +389,9 @@ class BuildingTask:
                  T_start: float | Sequence[float] | None = None, warmup_days: int = 0,
                  **setting_overrides: Any):
         self.classic = bool(classic)
-        self.settings = make_settings(settings, self.classic, setting_overrides)
+        from ..energyplus.envelope import concrete_settings
+
+        self.settings = concrete_settings(make_settings(settings, self.classic, setting_overrides), building)
         self.envelope = self.settings.physics == "envelope"
         self.weather = load_weather(weather)
         self.ground12 = None if ground12 is None else tuple(float(v) for v in ground12)

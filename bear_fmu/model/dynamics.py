@@ -12,7 +12,7 @@ import numpy as np
 
 from .building import BuildingSpec
 from .discretize import DiscreteStateSpace, zoh
-from .envelope import SCHEDULES_KEY, SOLAR_KEY, EnvelopeModel, build_envelope_model
+from .envelope import ENVELOPE_KEY, SCHEDULES_KEY, SOLAR_KEY, EnvelopeModel, build_envelope_model
 from .gains import EnvelopeGains, Schedules, SolarGeometry
 from .network import RCNetwork, build_network
 from .occupancy import LINEAR_T, sensible_heat, sensible_heat_nonlinear
@@ -35,6 +35,7 @@ class BuildingModel:
     _spread: np.ndarray | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
+        self.settings = self.settings.resolved(ENVELOPE_KEY in self.building.extra)
         if self.settings.physics == "envelope":
             self._init_envelope()
         else:

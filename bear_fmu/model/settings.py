@@ -7,10 +7,12 @@ from typing import Any
 
 import numpy as np
 
-# "paper": the paper's physics on EnergyPlus zone boxes (the project default); "classic": BEAR's code exactly;
-# "envelope": zones with layered envelope mass, infiltration, scheduled gains and solar geometry (envelope.py).
+# "paper": the paper's physics on EnergyPlus zone boxes; "classic": BEAR's code exactly; "envelope": zones with
+# layered envelope mass, infiltration, scheduled gains and solar geometry (envelope.py). "auto", the default,
+# is envelope where the building's data carry it and paper where not (a table report, zone multipliers).
 PHYSICS = ("paper", "classic", "envelope")
-DEFAULT_PHYSICS = "paper"
+AUTO = "auto"
+DEFAULT_PHYSICS = AUTO
 U_NAMES = ("intwall", "floor", "outwall", "roof", "ceiling", "groundfloor", "window")
 
 # BEAR's SHGC weight (classic); the paper's physics uses the SHGC itself (weight 1).
@@ -21,9 +23,10 @@ CLASSIC_SHGC_WEIGHT = 0.01
 class ModelSettings:
     """Settings of one BEAR model (SI units; temperatures in degC).
 
-    physics: "paper" (the paper's physics, the default), "classic" (BEAR's code exactly, quirks included) or
-    "envelope" (envelope mass, infiltration, gains schedules and solar from the spec's extra data; u_values,
-    shgc, shgc_weight and ground_weight do not apply).
+    physics: "envelope" (envelope mass, infiltration, gains schedules and solar from the spec's extra data;
+    u_values, shgc, shgc_weight and ground_weight do not apply), "paper" (the paper's physics on zone boxes),
+    "classic" (BEAR's code exactly, quirks included) or "auto" (the default: envelope where the building
+    carries its data, else paper; made concrete by `resolved` when a model is built).
     u_values: [intwall, floor, outwall, roof, ceiling, groundfloor, window] in W/m2K; None takes the building's.
     target: comfort target per zone (degC), a scalar for all zones.
     dt: time resolution in s. reward_gamma: (energy weight, comfort weight) of BEAR's reward.
@@ -47,8 +50,8 @@ class ModelSettings:
     max_power: float = 8000.0
 
     def __post_init__(self) -> None:
-        if self.physics not in PHYSICS:
-            raise ValueError(f"physics must be one of {PHYSICS}, got {self.physics!r}")
+        if self.physics not in PHYSICS + (AUTO,):
+            raise ValueError(f"physics must be one of {PHYSICS + (AUTO,)}, got {self.physics!r}")
         if self.u_values is not None and len(self.u_values) != len(U_NAMES):
             raise ValueError(f"u_values needs 7 values {list(U_NAMES)}, got {len(self.u_values)}")
         for name in ("dt", "max_power"):
@@ -61,6 +64,12 @@ class ModelSettings:
                 raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
         if len(self.reward_gamma) != 2:
             raise ValueError(f"reward_gamma needs 2 weights (energy, comfort), got {self.reward_gamma!r}")
+
+    def resolved(self, envelope_data: bool) -> "ModelSettings":
+        """These settings with "auto" made concrete: envelope if the building carries its data, else paper."""
+        if self.physics != AUTO:
+            return self
+        return replace(self, physics="envelope" if envelope_data else "paper")
 
     @property
     def effective_shgc_weight(self) -> float:

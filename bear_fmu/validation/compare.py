@@ -307,8 +307,8 @@ def compare(trace: Trace, building: BuildingSpec, settings: ModelSettings, fmu_p
     """Run the FMU on a trace (its protocol decides the HVAC input) and measure it against EnergyPlus; the FMU
     first runs `spinup_days` repetitions of the period's first day."""
     check_zones(trace.zones, building)
-    physics = settings.physics
     model = BuildingModel(building, settings, time_zone=time_zone)
+    physics = model.settings.physics  # "auto" made concrete
     zones = model.zone_names
     n = len(trace.data)
     skip = round(warmup_days * DAY_S / trace.step)

@@ -168,7 +168,7 @@ def build_layout(config: dict[str, Any]) -> Layout:
              s["full_occ"], "1", 0.0, people_max)
     per_zone("ac_map", "parameter", "HVAC share (1: full max_power, 0: no HVAC)", s["ac_map"], "1", 0.0, 1.0)
     add("shgc", "parameter", "Window solar heat gain coefficient", s["shgc"], "1", 0.0, 1.0)
-    add("shgc_weight", "parameter", "Weight of the solar heat gain (BEAR: 0.01 classic, 1 default physics)",
+    add("shgc_weight", "parameter", "Weight of the solar heat gain (BEAR: 0.01 classic, 1 paper physics)",
         s["shgc_weight"], "1", 0.0, 1.0)
     add("ground_weight", "parameter", "Fraction of the ground-floor conductance kept", s["ground_weight"], "1",
         0.0, 1.0)
