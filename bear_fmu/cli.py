@@ -17,30 +17,22 @@ def _settings_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--physics", default=None,
                         help="envelope (envelope mass, schedules, solar: the default for EnergyPlus models), paper "
                         "(the paper's physics on the zone boxes: the default for table reports and buildings "
-                        "with zone multipliers) or classic (BEAR exactly)")
+                        "EnergyPlus cannot run free-floating) or classic (BEAR exactly)")
     parser.add_argument("--dt", type=float, default=3600.0, help="time step in s (default 3600)")
     parser.add_argument("--u-values", type=float, nargs=7, default=None,
                         metavar=("INTWALL", "FLOOR", "OUTWALL", "ROOF", "CEILING", "GROUNDFLOOR", "WINDOW"),
                         help="U-values in W/m2K (paper and classic physics; prototypes come with BEAR's)")
 
 
-def _settings(args: argparse.Namespace):
-    from .energyplus.envelope import default_physics
+def _building(args: argparse.Namespace):
+    """The building spec the physics needs and the concrete settings (`load_for_physics`)."""
+    from .energyplus.envelope import load_for_physics
     from .model import ModelSettings
+    from .model.settings import AUTO
 
-    return ModelSettings(physics=args.physics or default_physics(args.building), dt=args.dt,
-                         u_values=None if args.u_values is None else tuple(args.u_values))
-
-
-def _spec(source: str, settings, weather: str):
-    """The building spec a physics needs: the envelope physics' carries a year of EnergyPlus data."""
-    if settings.physics == "envelope":
-        from .energyplus.envelope import load_envelope_building
-
-        return load_envelope_building(source, weather)
-    from .energyplus.buildings import load_building
-
-    return load_building(source)
+    settings = ModelSettings(physics=args.physics or AUTO, dt=args.dt,
+                             u_values=None if args.u_values is None else tuple(args.u_values))
+    return load_for_physics(args.building, args.weather, settings)
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -64,8 +56,7 @@ def cmd_describe(args: argparse.Namespace) -> int:
     from .model import BuildingModel
     from .weather import read_epw, resolve_weather
 
-    settings = _settings(args)
-    spec = _spec(args.building, settings, args.weather)
+    spec, settings = _building(args)
     # The weather matters for classic physics (its solar factor depends on the time zone) and envelope.
     resolved = resolve_weather(args.weather)
     print(resolved.note, file=sys.stderr)
@@ -93,8 +84,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     resolved = resolve_weather(args.weather)
     print(resolved.note, file=sys.stderr)
-    settings = _settings(args)
-    spec = _spec(args.building, settings, args.weather)
+    spec, settings = _building(args)
     frame = run_native(spec, read_epw(resolved.path), settings, Period.parse(args.start, args.days),
                        hvac_command=args.hvac)
     atomic_write_text(args.out, frame.to_csv(index=False, float_format="%.6f"))

@@ -98,36 +98,6 @@ class PreparedFmu:
         return self.config["runtime"]
 
 
-def _building(source: BuildingSource) -> BuildingSpec:
-    """A spec as given, or loaded from a prototype name, IDF/epJSON or table report."""
-    if isinstance(source, BuildingSpec):
-        return source
-    from bear_fmu.energyplus.buildings import load_building
-
-    return load_building(source)
-
-
-def _envelope_building(source: BuildingSource, weather: Weather, ground12: list[float]) -> BuildingSpec:
-    """The spec with the envelope physics' data for this weather and ground: ValueError if the source has none."""
-    from bear_fmu.energyplus.envelope import SITE_KEY, load_envelope_building
-
-    if isinstance(source, BuildingSpec):
-        missing = [key for key in ENVELOPE_EXTRA if key not in source.extra]
-        if missing:
-            raise ValueError(f"the envelope physics needs a spec with {', '.join(ENVELOPE_EXTRA)} in extra "
-                             f"(missing: {', '.join(missing)}): load it with "
-                             "bear_fmu.energyplus.envelope.load_envelope_building, or pass a prototype name, IDF or "
-                             "epJSON")
-        site = source.extra.get(SITE_KEY, {}).get("weather_file", weather.path.name)
-        if site != weather.path.name:  # its schedules and solar geometry are that weather's
-            raise ValueError(f"the spec's envelope data were made for the weather {site}, not {weather.path.name}")
-        return source
-    if Path(source).suffix.casefold() in TABLE_SUFFIXES:
-        raise ValueError(f"the envelope physics needs an EnergyPlus model (a prototype name, IDF or epJSON), not "
-                         f"the table report {Path(source).name}: a table report has no constructions or schedules")
-    return load_envelope_building(source, weather.path, ground12=ground12)
-
-
 def _weather(source: WeatherSource) -> tuple[Weather, dict[str, Any]]:
     """The weather and how it was named: a BEAR climate, a bundled city, an EPW path, or a Weather."""
     if isinstance(source, Weather):
@@ -167,14 +137,18 @@ def prepare(source: BuildingSource, weather: WeatherSource = DEFAULT_WEATHER, se
     """Load the building and weather, fix the settings per zone, and digest it all with the runtime's code."""
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime must be one of {RUNTIMES}, not {runtime!r}")
-    w, weather_info = _weather(weather)
-    from bear_fmu.energyplus.envelope import concrete_settings
+    from bear_fmu.energyplus.envelope import load_for_physics
 
-    settings = concrete_settings(settings, source)
+    w, weather_info = _weather(weather)
+    ground12 = ground_temperatures(w, monthly=ground)
+    spec, settings = load_for_physics(source, w.path, settings, ground12=ground12)
     if settings.physics not in FMU_PHYSICS:
         raise ValueError(f"the FMU supports physics {', '.join(FMU_PHYSICS)}, not {settings.physics!r}")
-    ground12 = ground_temperatures(w, monthly=ground)
-    spec = _envelope_building(source, w, ground12) if settings.physics == ENVELOPE else _building(source)
+    missing = [key for key in ENVELOPE_EXTRA if key not in spec.extra]
+    if settings.physics == ENVELOPE and missing:
+        raise ValueError(f"the envelope FMU needs a spec with {', '.join(ENVELOPE_EXTRA)} in extra (missing: "
+                         f"{', '.join(missing)}): load it with bear_fmu.energyplus.envelope.load_envelope_building, "
+                         "or pass a prototype name, IDF or epJSON")
     physics_names = [p for p in FMU_PHYSICS if p != ENVELOPE or all(k in spec.extra for k in ENVELOPE_EXTRA)]
     model = BuildingModel(spec, settings, time_zone=w.time_zone)  # validates the settings for this building
     m = model.n_zones

@@ -48,15 +48,13 @@ def main_build(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--set", dest="settings", action="append", type=_assignment, default=[],
                         metavar="NAME=VALUE", help="a model setting, e.g. physics=classic or physics=paper "
                         "(default: envelope, one EnergyPlus year run per building and weather, cached, where the "
-                        "building's EnergyPlus model allows; with --all: paper), max_power=6000, u_values=[...] "
+                        "building's EnergyPlus model allows, else paper; with --all: paper), max_power=6000, u_values=[...] "
                         "(repeatable)")
     args = parser.parse_args(argv)
     try:
         given = dict(args.settings)
-        if not args.all and "physics" not in given:
-            from bear_fmu.energyplus.envelope import default_physics
-
-            given["physics"] = default_physics(args.building)
+        if args.all:
+            given.setdefault("physics", "paper")
         settings = ModelSettings.from_dict(given)
         if args.all:
             paths = build_all_prototypes(args.out or "fmus", args.weather, settings, runtime=args.runtime)

@@ -84,6 +84,25 @@ def test_commands_default_to_the_envelope_physics_where_the_model_allows(shared_
     from bear_fmu.energyplus.envelope import default_physics
 
     assert default_physics("OfficeSmall") == "envelope"
-    assert default_physics("OfficeLarge") == "paper"  # zone multipliers (x10 on the mid floor)
+    assert default_physics("OfficeLarge") == "envelope"  # a multiplied zone (x10, mid floor) is one copy
     table = shared_dir / "bear-reference" / "tables" / "ASHRAE901_OfficeSmall_STD2019_Tucson.table.htm"
     assert default_physics(str(table)) == "paper"  # a table report has no constructions
+
+
+def test_the_default_falls_back_to_paper_where_energyplus_cannot_free_float(monkeypatch, recwarn):
+    """Hospital's kitchen, say, leaves EnergyPlus's temperature bounds once its HVAC is gone: "auto" then warns
+    and takes paper, while an explicit envelope request fails with EnergyPlus's reason."""
+    from bear_fmu.energyplus import envelope
+    from bear_fmu.energyplus.runner import EnergyPlusError
+    from bear_fmu.model import ModelSettings
+
+    def diverges(*args, **kwargs):
+        raise EnergyPlusError("EnergyPlus failed on Hospital (exit code 1); ** Severe ** temperature out of bounds",
+                              model="Hospital", returncode=1, err_lines=[], err_path=None)
+
+    monkeypatch.setattr(envelope, "load_envelope_building", diverges)
+    spec, settings = envelope.load_for_physics("OfficeSmall", "Chicago")
+    assert settings.physics == "paper" and spec.name and len(spec.zones) == 6
+    assert any(issubclass(w.category, envelope.EnvelopeFallbackWarning) for w in recwarn.list)
+    with pytest.raises(EnergyPlusError, match="out of bounds"):
+        envelope.load_for_physics("OfficeSmall", "Chicago", ModelSettings(physics="envelope"))

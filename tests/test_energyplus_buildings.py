@@ -216,6 +216,16 @@ def test_severe_lines_keep_a_few_continuations() -> None:
     ]
 
 
+def test_severe_lines_keep_the_fatal_error_past_many_severe_ones() -> None:
+    """A run stopped by a fatal error after hundreds of severe warm-up messages still says why it stopped."""
+    err = "\n".join([*[f"   ** Severe  ** zone {i} did not converge" for i in range(100)],
+                     "   ** Severe  ** the cause", "   **  Fatal  ** stop", "   **   ~~~   ** detail"])
+    lines = severe_lines(err)
+    assert lines[-3:] == ["** Severe  ** the cause", "**  Fatal  ** stop", "**   ~~~   ** detail"]
+    assert lines[0] == "** Severe  ** zone 0 did not converge" and len(lines) <= 41
+    assert lines[-4] == f"... ({100 - (len(lines) - 4)} more lines)"
+
+
 def test_atomic_write_failure_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     target = tmp_path / "sub" / "entry.json"
     cache.atomic_write_text(target, "old")

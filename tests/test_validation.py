@@ -160,15 +160,19 @@ def test_swing_ratio_and_load_cvrmse_known_values() -> None:
     assert ratio[0] == pytest.approx(1.5) and np.isnan(ratio[1])  # B never swings in the reference
     with pytest.raises(ValueError, match="whole day"):
         daily_swing(ref.to_numpy()[:10], 24)
-    # The load statistic is Guideline 14's on heating + cooling per step, zone multipliers applied.
+    # The load statistic is Guideline 14's on heating + cooling per step. A multiplied zone: EnergyPlus's rates
+    # are all its copies' (an ApartmentMidRise middle-floor zone, x2, reports twice its neighbours' cooling
+    # above and below at the same lights per copy), the FMU's zone is one copy, multiplied.
     time = np.arange(4) * 3600.0
     data = pd.DataFrame({"time": time, "Q_heat[Z]": [100.0, 0.0, 0.0, 50.0], "Q_cool[Z]": [0.0, 200.0, 100.0, 0.0]})
     trace = Trace(data, {"multipliers": {"Z": 2.0}, "step_s": 3600.0})
     run = FmuRun(["Z"], np.zeros((5, 1)), np.array([[80.0], [-220.0], [-100.0], [50.0]]))
     energy, _, _ = energy_comparison(trace, run, np.ones(4, dtype=bool))
-    e, b = 2.0 * np.array([100.0, 200.0, 100.0, 50.0]), 2.0 * np.array([80.0, 220.0, 100.0, 50.0])
+    e, b = np.array([100.0, 200.0, 100.0, 50.0]), 2.0 * np.array([80.0, 220.0, 100.0, 50.0])
     assert (energy["load_hourly_nmbe"], energy["load_hourly_cvrmse"]) == pytest.approx(g14(e, b))
-    assert energy["load_hourly_cvrmse"] == pytest.approx(100 * np.sqrt(2 * 40.0 ** 2 / 3) / e.mean())
+    # e - b = -60, -240, -100, -50 W; mean(e) 112.5 W
+    assert energy["load_hourly_cvrmse"] == pytest.approx(100 * np.sqrt((60 ** 2 + 240 ** 2 + 100 ** 2 + 50 ** 2) / 3)
+                                                         / 112.5)
 
 
 def test_band_heat_solves_coupled_zones_exactly() -> None:

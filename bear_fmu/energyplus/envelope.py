@@ -23,6 +23,7 @@ import hashlib
 import json
 import os
 import tempfile
+import warnings
 from collections import defaultdict
 from pathlib import Path
 from typing import Any, Union
@@ -32,7 +33,8 @@ import numpy as np
 from bear_fmu.cache import cache_key, get_or_build_json, sha256_file
 from bear_fmu.energyplus.buildings import _resolve, load_building
 from bear_fmu.energyplus.prototypes import is_building_type
-from bear_fmu.energyplus.runner import energyplus_version, load_model, run_energyplus, save_epjson
+from bear_fmu.energyplus.runner import (EnergyPlusError, energyplus_version, load_model, run_energyplus,
+                                       save_epjson)
 from bear_fmu.model.building import BuildingSpec
 from bear_fmu.model.envelope import (
     C_AIR,
@@ -401,15 +403,19 @@ def _run_model(model: dict[str, Any], ground12: list[float], period: str, schedu
 def default_physics(source: Source | BuildingSpec) -> str:
     """The physics "auto" stands for: "envelope" where the building's EnergyPlus model can carry it, else "paper".
 
-    A table report has no constructions or schedules, and the envelope physics takes no zone multipliers;
-    both keep the paper's physics, which needs only the zone boxes. A spec: envelope if it carries the data.
+    A table report has no constructions or schedules: it keeps the paper's physics, which needs only the zone
+    boxes. A spec: envelope if it carries the data. (A zone with a multiplier is one copy, as in EnergyPlus's
+    heat balance.)
     """
     if isinstance(source, BuildingSpec):
         return "envelope" if ENVELOPE_KEY in source.extra else "paper"
-    if not (isinstance(source, str) and is_building_type(source)) and Path(source).suffix.lower() in (".htm", ".html"):
-        return "paper"
-    spec = load_building(source, progress=False)
-    return "paper" if any(z.multiplier != 1 for z in spec.zones) else "envelope"
+    return "paper" if _is_table_report(source) else "envelope"
+
+
+def _is_table_report(source: Source) -> bool:
+    """Whether a source names an EnergyPlus HTML table report (zone boxes only) rather than a model."""
+    return not (isinstance(source, str) and is_building_type(source)) and Path(source).suffix.lower() in (".htm",
+                                                                                                         ".html")
 
 
 def concrete_settings(settings: ModelSettings | None, source: Source | BuildingSpec) -> ModelSettings:
@@ -418,6 +424,50 @@ def concrete_settings(settings: ModelSettings | None, source: Source | BuildingS
     if settings.physics != AUTO:
         return settings
     return settings.resolved(default_physics(source) == "envelope")
+
+
+class EnvelopeFallbackWarning(UserWarning):
+    """The default physics fell back to paper: EnergyPlus could not give this building's envelope data."""
+
+
+def load_for_physics(source: Source | BuildingSpec, weather: Source, settings: ModelSettings | None = None, *,
+                     ground12: list[float] | None = None, progress: bool = True
+                     ) -> tuple[BuildingSpec, ModelSettings]:
+    """The spec a physics needs and the settings (None: the defaults) with "auto" made concrete.
+
+    envelope: a spec carrying the envelope data as given, else the building's free-floating EnergyPlus year in
+    this weather (`load_envelope_building`, cached); paper and classic: a spec as given, else `load_building`.
+    "auto" is envelope where `default_physics` allows it; where EnergyPlus cannot run the building free-floating
+    (a kitchen or data centre without its HVAC leaves EnergyPlus's temperature bounds), it warns
+    (EnvelopeFallbackWarning) and takes paper. ValueError if the envelope physics is asked of a spec without
+    its data or of a table report.
+    """
+    from bear_fmu.weather import resolve_weather
+
+    auto = (settings or ModelSettings()).physics == AUTO
+    settings = concrete_settings(settings, source)
+    if settings.physics == "envelope":
+        if isinstance(source, BuildingSpec):
+            if ENVELOPE_KEY not in source.extra:
+                raise ValueError(f"building {source.name!r} has no envelope data: pass a prototype name, IDF or "
+                                 "epJSON, or a spec from bear_fmu.energyplus.envelope.load_envelope_building")
+            site = source.extra.get(SITE_KEY, {}).get("weather_file")
+            wanted = resolve_weather(weather).path.name
+            if site is not None and site != wanted:  # its schedules and solar geometry are that weather's
+                raise ValueError(f"the spec's envelope data were made for the weather {site}, not {wanted}")
+            return source, settings
+        if _is_table_report(source):
+            raise ValueError(f"the envelope physics needs an EnergyPlus model (a prototype name, IDF or epJSON), "
+                             f"not the table report {Path(source).name}: it has no constructions or schedules")
+        try:
+            return load_envelope_building(source, weather, ground12=ground12, progress=progress), settings
+        except (EnergyPlusError, EnvelopeExtractionError) as error:
+            if not auto:
+                raise
+            warnings.warn(EnvelopeFallbackWarning(
+                f"{source}: no envelope data ({str(error).splitlines()[0]}); using the paper physics"), stacklevel=2)
+            settings = settings.with_(physics="paper")
+    return (source if isinstance(source, BuildingSpec) else load_building(source, progress=progress)), settings
 
 
 def run_envelope_model(source: Source, weather: Path, ground12: list[float], work: Path, *,
@@ -441,9 +491,6 @@ def run_envelope_model(source: Source, weather: Path, ground12: list[float], wor
 
 def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float) -> EnvelopeData:
     """The envelope of a run's eplusout.eio, zone volumes and heights from the spec, at a mean wind speed (m/s)."""
-    multiplied = [z.name for z in spec.zones if z.multiplier != 1]
-    if multiplied:
-        raise EnvelopeExtractionError(f"the envelope physics does not support zone multipliers: {multiplied}")
     return parse_envelope((out / "eplusout.eio").read_text(errors="replace"),
                           {z.name.upper(): float(z.volume) for z in spec.zones},
                           {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed)

@@ -87,7 +87,14 @@ def severe_lines(err_text: str) -> list[str]:
         else:
             continuations = None
     if len(out) > _MAX_ERROR_LINES:
-        out = out[:_MAX_ERROR_LINES] + [f"... ({len(out) - _MAX_ERROR_LINES} more lines)"]
+        # The run stops at a fatal error, right after the one that caused it: keep both, however many
+        # severe ones precede them.
+        starts = [i for i, line in enumerate(out) if _ERROR_LINE.match(line)]
+        keep_from = starts[-2] if len(starts) > 1 else starts[-1]
+        tail = out[keep_from:][:_MAX_ERROR_LINES]
+        head = out[:max(0, min(keep_from, _MAX_ERROR_LINES - len(tail)))]
+        skipped = len(out) - len(head) - len(tail)
+        out = head + ([f"... ({skipped} more lines)"] if skipped else []) + tail
     return out
 
 

@@ -17,7 +17,6 @@ import pandas as pd
 from gymnasium import spaces
 
 from ..model import BuildingModel, BuildingSpec, ModelSettings
-from ..model.envelope import ENVELOPE_KEY
 from ..model.occupancy import sensible_heat, sensible_heat_nonlinear
 from ..model.statespace import N_WEATHER_INPUTS
 from ..simulation import YEAR_START
@@ -322,34 +321,11 @@ class EpisodeWindow:
         return self.first
 
 
-def load_spec(building: BuildingSource) -> BuildingSpec:
-    """A BuildingSpec as given, or loaded from a prototype name, IDF/epJSON or table report (cached)."""
-    if isinstance(building, BuildingSpec):
-        return building
-    from ..energyplus import load_building
-
-    return load_building(building)
-
-
 def load_weather(weather: WeatherSource) -> Weather:
     """A Weather as given, or read from a climate name, bundled city or EPW path."""
     if isinstance(weather, Weather):
         return weather
     return read_epw(resolve_weather(weather).path)
-
-
-def load_envelope_spec(building: BuildingSource, weather: Weather,
-                       ground12: Sequence[float] | None) -> BuildingSpec:
-    """The spec of the envelope physics: as given if it carries the envelope data, else EnergyPlus's year run
-    of the building in this weather (cached, `load_envelope_building`)."""
-    if isinstance(building, BuildingSpec):
-        if ENVELOPE_KEY not in building.extra:
-            raise ValueError(f"building {building.name!r} has no envelope data: pass a prototype name or IDF, or "
-                             "a spec from bear_fmu.energyplus.envelope.load_envelope_building")
-        return building
-    from ..energyplus.envelope import load_envelope_building
-
-    return load_envelope_building(building, weather.path, ground12=None if ground12 is None else list(ground12))
 
 
 def make_settings(settings: ModelSettings | None, classic: bool, overrides: dict[str, Any]) -> ModelSettings:
@@ -389,13 +365,14 @@ class BuildingTask:
                  T_start: float | Sequence[float] | None = None, warmup_days: int = 0,
                  **setting_overrides: Any):
         self.classic = bool(classic)
-        from ..energyplus.envelope import concrete_settings
+        from ..energyplus.envelope import load_for_physics
 
-        self.settings = concrete_settings(make_settings(settings, self.classic, setting_overrides), building)
-        self.envelope = self.settings.physics == "envelope"
         self.weather = load_weather(weather)
         self.ground12 = None if ground12 is None else tuple(float(v) for v in ground12)
-        self.spec = load_envelope_spec(building, self.weather, self.ground12) if self.envelope else load_spec(building)
+        self.spec, self.settings = load_for_physics(
+            building, self.weather.path, make_settings(settings, self.classic, setting_overrides),
+            ground12=None if ground12 is None else list(self.ground12))
+        self.envelope = self.settings.physics == "envelope"
         self.model = BuildingModel(self.spec, self.settings, time_zone=self.weather.time_zone)
         if not (isinstance(warmup_days, (int, np.integer)) and warmup_days >= 0):
             raise ValueError(f"warmup_days must be a non-negative number of days, got {warmup_days!r}")

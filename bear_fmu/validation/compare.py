@@ -14,7 +14,7 @@ of its temperatures at t_k and t_k+1 (trapezoid), so both sides are means over t
 
 Temperature metrics (degC), error = FMU - EnergyPlus: RMSE, MAE, bias (mean error), max |error|, per zone and
 over all zones. Energy (ideal-loads), with E = EnergyPlus and B = BEAR heating or cooling per month or step
-(kWh, zone multipliers applied): NMBE = sum(E - B) / ((n - p) mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) /
+(kWh; the FMU's heat of a multiplied zone, one copy's, times its multiplier): NMBE = sum(E - B) / ((n - p) mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) /
 (n - p)) / mean(E), in % with p = 1, as in ASHRAE Guideline 14 (positive NMBE: BEAR under-predicts); the
 same per step of the total sensible load (heating + cooling). Daily swing ratio per zone: the model's mean
 within-day standard deviation of the temperature over EnergyPlus's (the zones that float: under ideal loads,
@@ -280,8 +280,9 @@ def energy_comparison(trace: Trace, run: FmuRun, keep: np.ndarray) -> tuple[dict
     """Annual figures and G14 statistics, the monthly table (kWh) and the per-step totals (W)."""
     zones = run.zones
     mult = np.array([trace.meta["multipliers"].get(z, 1.0) for z in zones])
-    e_heat = trace.zone_frame("Q_heat", zones).to_numpy() @ mult
-    e_cool = trace.zone_frame("Q_cool", zones).to_numpy() @ mult
+    # EnergyPlus's HVAC rates of a multiplied zone are those of all its copies already; the FMU's zone is one.
+    e_heat = trace.zone_frame("Q_heat", zones).to_numpy().sum(axis=1)
+    e_cool = trace.zone_frame("Q_cool", zones).to_numpy().sum(axis=1)
     b_heat = np.maximum(run.q_hvac, 0.0) @ mult
     b_cool = np.maximum(-run.q_hvac, 0.0) @ mult
     hvac = pd.DataFrame({"time": trace.data["time"].to_numpy(), "heating_eplus": e_heat, "heating_bear": b_heat,

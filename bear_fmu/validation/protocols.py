@@ -43,6 +43,10 @@ HVAC_PREFIXES = (
 # Output variables of the HVAC side: an EMS sensor reading one has nothing left to read.
 _HVAC_VARIABLE_PREFIXES = ("air system ", "system node ", "fan ", "cooling coil ", "heating coil ", "pump ",
                            "unitary system ", "water heater ", "plant ", "zone air terminal ", "baseboard ")
+# Actuated component types of the HVAC side: an EMS actuator of one (a node's setpoint, say) drives nothing left.
+_HVAC_ACTUATOR_PREFIXES = ("system node ", "fan", "coil", "plant ", "pump", "air terminal", "unitary",
+                           "zone temperature control", "outdoor air controller", "ideal loads", "air system",
+                           "chiller", "boiler", "zonehvac", "zone hvac")
 # Internal gains that the "no internal gains" option switches off (people stay: BEAR models them).
 GAIN_TYPES = ("Lights", "ElectricEquipment", "GasEquipment", "HotWaterEquipment", "SteamEquipment",
               "OtherEquipment")
@@ -258,7 +262,8 @@ def _remove_orphan_ems(model: dict[str, Any], gone: set[str], removed: dict[str,
         if key in gone or variable.startswith(_HVAC_VARIABLE_PREFIXES):
             dead.add(name.upper())
     for name, obj in _objects(model, "EnergyManagementSystem:Actuator").items():
-        if str(obj.get("actuated_component_unique_name", "")).upper() in gone:
+        if (str(obj.get("actuated_component_unique_name", "")).upper() in gone
+                or str(obj.get("actuated_component_type", "")).lower().startswith(_HVAC_ACTUATOR_PREFIXES)):
             dead.add(name.upper())
     for name, obj in _objects(model, "EnergyManagementSystem:InternalVariable").items():
         if str(obj.get("internal_data_index_key_name", "")).upper() in gone:
@@ -277,6 +282,10 @@ def _remove_orphan_ems(model: dict[str, Any], gone: set[str], removed: dict[str,
         dead |= stale
         for kind in code:
             _drop(model, kind, stale, removed)
+    for kind in ("EnergyManagementSystem:OutputVariable", "EnergyManagementSystem:MeteredOutputVariable",
+                 "EnergyManagementSystem:TrendVariable"):  # reports of a deleted variable
+        _drop(model, kind, {name.upper() for name, obj in _objects(model, kind).items()
+                            if str(obj.get("ems_variable_name", "")).upper() in dead}, removed)
     managers = _objects(model, "EnergyManagementSystem:ProgramCallingManager")
     for obj in managers.values():
         obj["programs"] = [p for p in obj.get("programs", []) if p.get("program_name", "").upper() not in dead]

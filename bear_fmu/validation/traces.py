@@ -12,7 +12,8 @@ value is the mean of EnergyPlus's zone timesteps inside the step. Columns (SI un
   steam and other equipment heat (the protocol's own control objects excluded); `Q_solar[Z]` solar transmitted
   by the windows of Z's enclosure; `Q_infiltration[Z]` infiltration sensible heat gain minus loss;
   `Q_heat[Z]`, `Q_cool[Z]` sensible heating and cooling the HVAC delivered (the ideal loads system's under
-  `ideal-loads`, EnergyPlus's "Zone Air System" rates otherwise, both >= 0); under `same-control`,
+  `ideal-loads`, EnergyPlus's "Zone Air System" rates otherwise, both >= 0; of all the copies of a zone with a
+  multiplier, as EnergyPlus reports them, while the other columns are one copy's); under `same-control`,
   `Q_control[Z]` the imposed heat flow (+ heats); all in W;
 - extra variables asked for: `<variable>[<KEY>]` in EnergyPlus's units.
 
@@ -71,8 +72,8 @@ ZONE_COLUMNS = {
     "Q_equipment": ("W", "equipment heat (electric, gas, hot water, steam, other)"),
     "Q_solar": ("W", "solar radiation transmitted by the windows"),
     "Q_infiltration": ("W", "infiltration sensible heat gain minus loss"),
-    "Q_heat": ("W", "sensible heating delivered by the HVAC"),
-    "Q_cool": ("W", "sensible cooling delivered by the HVAC (positive)"),
+    "Q_heat": ("W", "sensible heating delivered by the HVAC (all copies of a multiplied zone)"),
+    "Q_cool": ("W", "sensible cooling delivered by the HVAC (positive; all copies of a multiplied zone)"),
     "Q_control": ("W", "imposed heat flow of the same-control protocol (+ heats)"),
 }
 
