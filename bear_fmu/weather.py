@@ -45,17 +45,20 @@ _HEADER_KEYS = ("LOCATION", "DESIGN CONDITIONS", "TYPICAL/EXTREME PERIODS", "GRO
                 "HOLIDAYS/DAYLIGHT SAVINGS", "COMMENTS 1", "COMMENTS 2", "DATA PERIODS")
 _N_FIELDS = 35  # fields of an EPW data row
 # column name -> field index in an EPW data row
-_COLUMNS = {"month": 1, "day": 2, "hour": 3, "dry_bulb": 6, "ghi": 13, "dni": 14, "dhi": 15}
+_COLUMNS = {"month": 1, "day": 2, "hour": 3, "dry_bulb": 6, "ghi": 13, "dni": 14, "dhi": 15, "wind_direction": 20,
+            "wind_speed": 21}
 _YEAR_ROWS = (8760, 8784)  # a year of hourly records, non-leap or leap
 # Plausible values; they exclude EPW's missing-value markers (99.9 degC, 9999 W/m2), which are not weather.
 _VALID_RANGE = {"month": (1.0, 12.0), "day": (1.0, 31.0), "hour": (1.0, 24.0), "dry_bulb": (-70.0, 70.0),
-                "ghi": (0.0, 9998.0), "dni": (0.0, 9998.0), "dhi": (0.0, 9998.0)}
+                "ghi": (0.0, 9998.0), "dni": (0.0, 9998.0), "dhi": (0.0, 9998.0), "wind_direction": (0.0, 360.0),
+                "wind_speed": (0.0, 40.0)}
 _GROUND_GROUP = 16  # depth, conductivity, density, specific heat, 12 monthly values
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: a DataFrame has no truth value, and identity is what matters
 class Weather:
-    """An hourly EPW weather file: data (dry_bulb degC; ghi, dni, dhi W/m2; month, day, hour) and its header."""
+    """An hourly EPW weather file: data (dry_bulb degC; ghi, dni, dhi W/m2; wind_speed m/s, wind_direction deg
+    clockwise from north; month, day, hour) and its header."""
 
     data: pd.DataFrame
     location: str
@@ -170,7 +173,7 @@ def read_epw(path: str | os.PathLike[str]) -> Weather:
         raise _fail(path, f"line {len(_HEADER_KEYS) + k + 1}: hour {columns['hour'][k]:g}, expected "
                           f"{expected_hour[k]} (rows must be consecutive hours 1..24)")
     data = pd.DataFrame({name: columns[name].astype(int) if name in ("month", "day", "hour") else columns[name]
-                         for name in ("month", "day", "hour", "dry_bulb", "ghi", "dni", "dhi")})
+                         for name in _COLUMNS})
     return Weather(
         data=data,
         location=loc[1].strip(),

@@ -73,7 +73,9 @@ def test_trajectory_is_the_model_stepped_with_its_node_heat(spec, tucson):
         q = model.node_heat(k * 3600.0, x, t_out, t_ground, ghi, dni, dhi, q_air=np.asarray(a) * 8000.0)
         x = stepper.step(x, t_out, t_ground, ghi, q)
         expected.append(x)
-    np.testing.assert_allclose(states, expected, rtol=0, atol=1e-12)
+    # The env takes the fused step (Stepper.advance): the same sums in another order, the films' cube roots
+    # carrying the round-off over the 48 steps.
+    np.testing.assert_allclose(states, expected, rtol=0, atol=1e-8)
     np.testing.assert_allclose(observations[:, :6], states[:, :6], rtol=0, atol=0)
     occupants = observations[:, env.task.layout.occupants]
     assert np.all(occupants >= 0) and occupants.max() > 0  # the schedule's people, by day

@@ -23,7 +23,7 @@ def office_small(tmp_path_factory):
         warnings.simplefilter("ignore")
         weather = resolve_weather("Hot_Dry").path
     work = tmp_path_factory.mktemp("officesmall")
-    out, spec, _ = run_envelope_model("OfficeSmall", weather, BEAR_GROUND_TEMPERATURES["Tucson"], work,
+    out, spec, _, _ = run_envelope_model("OfficeSmall", weather, BEAR_GROUND_TEMPERATURES["Tucson"], work,
                                       period="01-01:01-02", progress=False)
     return envelope_from_run(out, spec, wind_speed=3.0), read_tables(out / "eplustbl.htm"), spec
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from bear_fmu.model import BuildingModel, ModelSettings
-from bear_fmu.model.envelope import SCHEDULES_KEY, EnvelopeData
+from bear_fmu.energyplus.envelope import forced_convection
+from bear_fmu.model.envelope import H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, windward_factor
 from bear_fmu.model.gains import Schedules
 from bear_fmu.model.grid import grid_building
 from bear_fmu.model.occupancy import sensible_heat
@@ -38,6 +39,7 @@ def _full_heat(model: BuildingModel, x: np.ndarray, *args, **kwargs) -> np.ndarr
     """Heat per node of the full network (W) for one step."""
     gains = model.gains
     src, direct = gains.sources(0.0, x, *args, **kwargs)
+    src[gains.film_columns] = 0.0  # the films' own heat (tested below) aside
     q = gains.W_full @ src
     q[: model.n_zones] += direct
     return q
@@ -50,12 +52,13 @@ def _nodes(model: BuildingModel, suffix: str) -> list[int]:
 
 def test_convective_gains_land_on_the_air_node():
     model = _model(_flat_schedules(convective=100.0))
-    q = model.node_heat(0.0, np.full(model.n_states, 20.0), 20.0, 20.0, 0.0, 0.0, 0.0, people=False)
+    x = np.full(model.n_states, 20.0)
+    q = _full_heat(model, x, 20.0, 20.0, 0.0, 0.0, 0.0, people=False)
     np.testing.assert_allclose(q[:2], 100.0)
     np.testing.assert_allclose(q[2:], 0.0, atol=1e-12)
-    q = model.node_heat(0.0, np.full(model.n_states, 20.0), 20.0, 20.0, 0.0, 0.0, 0.0, internal_gains=False,
-                        people=False)
-    np.testing.assert_allclose(q, 0.0, atol=1e-12)
+    # Without gains, at one temperature throughout, nothing flows: no gain, no film change, no airflow heat.
+    q = model.node_heat(0.0, x, 20.0, 20.0, 0.0, 0.0, 0.0, internal_gains=False, people=False)
+    np.testing.assert_allclose(q, 0.0, atol=1e-9)
 
 
 def test_radiant_gains_spread_over_the_surfaces_by_area_and_emissivity():
@@ -115,6 +118,7 @@ def test_transmitted_beam_lands_on_the_floor():
     t_noon = 12 * 3600.0
     gains = model.gains
     src, _ = gains.sources(t_noon, x, 20.0, 20.0, 0.0, 800.0, 0.0, people=False)
+    src[gains.film_columns] = 0.0
     q = gains.W_full @ src
     (floor_in,) = _nodes(model, "A_floor:in[A]")
     beam = 800.0 * 0.35  # synthetic window beam factor at noon
@@ -159,3 +163,74 @@ def test_advance_is_node_heat_then_step(physics):
             want = stepper.step(x, *weather[:3], q, 110.0, occupants)
             got = stepper.advance(t, x, *weather, q_air, 110.0, occupants, *flags)
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-10)
+
+
+def test_natural_convection_is_waltons_and_ashraes_vertical():
+    dt = np.array([8.0, 8.0, -8.0, 8.0, 0.0])
+    up = np.array([0.0, 1.0, 1.0, -1.0, 1.0])  # upright; a warm roof; a cold roof; a warm ceiling; no difference
+    want = [1.31 * 2.0, 9.482 * 2.0 / 6.238, 1.810 * 2.0 / 2.382, 1.810 * 2.0 / 2.382, H_CONV_MIN]
+    np.testing.assert_allclose(natural_convection(dt, up), want, rtol=2e-3)  # 1.810 / 1.382 = 1.3097, not 1.31
+
+
+def test_windward_factor_is_one_within_100_degrees_and_for_roofs():
+    wind_from = np.array([180.0, 290.0, 0.0, 0.0])
+    azimuth = np.array([180.0, 180.0, 180.0, 180.0])
+    up = np.array([0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(windward_factor(wind_from, azimuth, up), [1.0, 0.5, 0.5, 1.0])
+
+
+def test_forced_convection_from_the_surface_geometry_and_roughness():
+    wall = [(0, 0, 3), (0, 0, 0), (10, 0, 0), (10, 0, 3)]  # 10 m x 3 m: A 30 m2, P 26 m
+    model = {
+        "SurfaceConvectionAlgorithm:Outside": {"SurfaceConvectionAlgorithm:Outside 1": {"algorithm": "TARP"}},
+        "BuildingSurface:Detailed": {"Wall 1": {
+            "outside_boundary_condition": "Outdoors", "construction_name": "Ext Wall",
+            "vertices": [dict(zip(("vertex_x_coordinate", "vertex_y_coordinate", "vertex_z_coordinate"), v))
+                         for v in wall]}},
+        "FenestrationSurface:Detailed": {"Window 1": {
+            "building_surface_name": "WALL 1", "construction_name": "Glazing",
+            **{f"vertex_{i}_{c}_coordinate": v for i, p in enumerate(wall, 1) for c, v in zip("xyz", p)}}},
+        "Construction": {"Ext Wall": {"outside_layer": "Stucco"}, "Glazing": {"outside_layer": "Simple Glass"}},
+        "Material": {"Stucco": {"roughness": "Smooth"}},
+        "WindowMaterial:SimpleGlazingSystem": {"Simple Glass": {}},
+    }
+    forced = forced_convection(model)
+    assert forced["WALL 1"] == pytest.approx(2.537 * 1.11 * np.sqrt(26.0 / 30.0))
+    assert forced["WINDOW 1"] == pytest.approx(2.537 * 1.0 * np.sqrt(26.0 / 30.0))  # glass: very smooth
+    del model["SurfaceConvectionAlgorithm:Outside"]  # EnergyPlus's default exterior algorithm is DOE-2's
+    assert forced_convection(model) == {}
+
+
+def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
+    """The film correction at each face: TARP's h at the face's own temperature difference less the matrix's,
+    a conductance change dg taken quasi-steady (s = dg / (1 + dg / G_face)) with the zone's air settling among
+    its faces from its state; T_face the massless network's own solution."""
+    model = _model(_flat_schedules())
+    gains, net, films = model.gains, model.envelope.net, model.envelope.films
+    rng = np.random.default_rng(3)
+    x = rng.uniform(10.0, 30.0, model.n_states)
+    src, _ = gains.sources(0.0, x, 5.0, 10.0, 0.0, 0.0, 0.0, people=False)
+    heat = src[gains.film_columns]
+    # Independent: the massless nodes' temperatures from the full network with no film correction.
+    massless = net.full_capacity == 0
+    q = gains.W_full @ np.where(np.arange(src.size) >= gains.film_columns.start, 0.0, src)
+    G = net.full_G
+    t_m = np.linalg.solve(G[np.ix_(massless, massless)], q[massless] + net.full_b[massless] @ [5.0, 10.0]
+                          - G[np.ix_(massless, ~massless)] @ x)
+    t_all = np.zeros(len(massless))
+    t_all[massless], t_all[~massless] = t_m, x
+    inside = films.air >= 0
+    t_face = t_all[films.node[inside]]
+    zone = films.air[inside]
+    g_air = np.diag(net.G)[:2]  # the air nodes' own conductances in the reduced network
+    t_air0 = x[:2]
+    dg = films.area[inside] * (natural_convection(t_face - t_air0[zone], films.up[inside]) - films.nominal[inside])
+    s = dg / (1.0 + dg / np.diag(G)[films.node[inside]])
+    t_air = np.array([(g_air[j] * t_air0[j] + (s * t_face)[zone == j].sum()) / (g_air[j] + s[zone == j].sum())
+                      for j in range(2)])
+    np.testing.assert_allclose(heat[inside], s * (t_air[zone] - t_face), rtol=1e-9, atol=1e-9)
+    # The zone's faces and air settle together: the heat the faces take is what the air gives up.
+    for j in range(2):
+        assert heat[inside][zone == j].sum() == pytest.approx(g_air[j] * (t_air0[j] - t_air[j]), rel=1e-9)
+    # What a face gains its zone's air loses: inside films move heat, they make none.
+    np.testing.assert_allclose(gains.W_full[:, gains.film_columns][:, inside].sum(axis=0), 0.0, atol=1e-12)

@@ -47,9 +47,11 @@ def test_read_tucson_header_and_data(tucson) -> None:
     assert tucson.ground_temperatures[0.5][:3] == [12.94, 14.59, 17.79]
     assert tucson.ground_temperatures[4.0][-1] == 18.98
     data = tucson.data
-    assert list(data.columns) == ["month", "day", "hour", "dry_bulb", "ghi", "dni", "dhi"]
+    assert list(data.columns) == ["month", "day", "hour", "dry_bulb", "ghi", "dni", "dhi", "wind_direction",
+                                  "wind_speed"]
     assert len(data) == 8760
-    assert data.iloc[0][["month", "day", "hour", "dry_bulb"]].tolist() == [1, 1, 1, 5.6]
+    assert data.iloc[0][["month", "day", "hour", "dry_bulb", "wind_direction", "wind_speed"]].tolist() == [
+        1, 1, 1, 5.6, 190.0, 6.2]  # the file's first row: 5.6 C, wind from 190 deg at 6.2 m/s
     assert data.iloc[-1][["month", "day", "hour"]].tolist() == [12, 31, 24]
     assert data["ghi"].max() == 1064.0
 

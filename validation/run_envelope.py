@@ -65,6 +65,9 @@ def verdict(row: dict) -> str:
     for key, (limit, aim) in TARGETS[row["protocol"]].items():
         value = abs(row[key]) if key.endswith(("bias", "error_pct")) else row[key]
         if not np.isfinite(value):
+            if key.endswith("error_pct"):  # EnergyPlus needed none of that energy: no relative error
+                continue
+            misses.append(f"{key}: no value (the run failed)")
             continue
         if value > limit:
             misses.append(f"{key} {row[key]:.2f} > {limit:g}")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import tempfile
 import warnings
@@ -42,6 +43,7 @@ from bear_fmu.model.envelope import (
     SIGMA,
     SCHEDULES_KEY,
     SOLAR_KEY,
+    SPARROW,
     Element,
     EnvelopeData,
     Window,
@@ -52,7 +54,7 @@ from bear_fmu.model.envelope import (
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
 from bear_fmu.model.settings import AUTO, ModelSettings
 
-TRANSFORM_VERSION = 8  # bump when what an entry holds changes: part of the cache key
+TRANSFORM_VERSION = 9  # bump when what an entry holds changes: part of the cache key
 CACHE_NAMESPACE = "envelope"
 SITE_KEY = "site"
 
@@ -205,12 +207,69 @@ def wind_profile(lines: list[str]) -> tuple[float, float, float]:
             float(_col(site, "Wind Speed Profile Boundary")))
 
 
+# TARP's roughness multipliers R_f of forced convection, by EnergyPlus's material roughness.
+ROUGHNESS = {"veryrough": 2.17, "rough": 1.67, "mediumrough": 1.52, "mediumsmooth": 1.13, "smooth": 1.11,
+             "verysmooth": 1.0}
+
+
+def _polygon(points: np.ndarray) -> tuple[float, float]:
+    """Area (m2) and perimeter (m) of a planar polygon, vertices (k, 3) in order."""
+    following = np.roll(points, -1, axis=0)
+    area = 0.5 * float(np.linalg.norm(np.cross(points, following).sum(axis=0)))
+    return area, float(np.linalg.norm(following - points, axis=1).sum())
+
+
+def _vertices(obj: dict[str, Any]) -> np.ndarray:
+    """The (k, 3) vertices of an epJSON surface: a "vertices" list, or numbered fields (fenestration)."""
+    if "vertices" in obj:
+        return np.array([[v[f"vertex_{c}_coordinate"] for c in "xyz"] for v in obj["vertices"]], dtype=float)
+    count = sum(1 for key in obj if key.startswith("vertex_") and key.endswith("_x_coordinate"))
+    return np.array([[obj[f"vertex_{i}_{c}_coordinate"] for c in "xyz"] for i in range(1, count + 1)], dtype=float)
+
+
+def _outer_roughness(model: dict[str, Any], construction: str) -> float:
+    """R_f of a construction's outside layer: its material's roughness (glazing: very smooth)."""
+    constructions = {k.upper(): v for k, v in model.get("Construction", {}).items()}
+    layer = constructions[construction.upper()]["outside_layer"].upper()
+    for kind in ("Material", "Material:NoMass"):
+        for name, material in model.get(kind, {}).items():
+            if name.upper() == layer:
+                return ROUGHNESS[material["roughness"].lower()]
+    if any(name.upper() == layer for kind in model if kind.startswith("WindowMaterial:") for name in model[kind]):
+        return ROUGHNESS["verysmooth"]
+    raise EnvelopeExtractionError(f"construction {construction}: outside layer {layer} has no roughness")
+
+
+def forced_convection(model: dict[str, Any]) -> dict[str, float]:
+    """TARP's forced convection per outdoor face (upper-case surface, window or door name): 2.537 R_f sqrt(P / A)
+    in W/m2K per sqrt(m/s) of the wind at the face, P and A the perimeter and gross area of the (base) surface,
+    R_f the roughness of the face's construction's outer layer (EnergyPlus's TARP exterior algorithm). Empty
+    where the model's exterior algorithm is another (EnergyPlus's default DOE-2, say): its films stay fixed."""
+    declared = next(iter(model.get("SurfaceConvectionAlgorithm:Outside", {}).values()), {})
+    if declared.get("algorithm", "DOE-2").upper() != "TARP":
+        return {}
+    surfaces = {k.upper(): v for k, v in model.get("BuildingSurface:Detailed", {}).items()}
+    out: dict[str, float] = {}
+    for name, obj in surfaces.items():
+        if obj.get("outside_boundary_condition", "").lower() == "outdoors":
+            area, perimeter = _polygon(_vertices(obj))
+            out[name] = SPARROW * _outer_roughness(model, obj["construction_name"]) * math.sqrt(perimeter / area)
+    for name, obj in model.get("FenestrationSurface:Detailed", {}).items():
+        base = surfaces.get(obj["building_surface_name"].upper())
+        if base is not None and base.get("outside_boundary_condition", "").lower() == "outdoors":
+            area, perimeter = _polygon(_vertices(base))
+            out[name.upper()] = (SPARROW * _outer_roughness(model, obj["construction_name"])
+                                 * math.sqrt(perimeter / area))
+    return out
+
+
 def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: dict[str, float],
-                   wind_speed: float) -> EnvelopeData:
+                   wind_speed: float, forced: dict[str, float] | None = None) -> EnvelopeData:
     """The envelope of a building from the text of its eplusout.eio (see the module docstring).
 
     zone_heights: centroid height of each zone (m), where its exterior films see the wind; wind_speed: the
-    weather file's mean wind speed (m/s).
+    weather file's mean wind speed (m/s), for the films of the state matrix; forced: `forced_convection` of the
+    model, for the films that follow the hour's wind (None: films fixed at the mean).
     """
     lines = eio_text.splitlines()
     constructions = parse_constructions(lines)
@@ -232,7 +291,9 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
         sky_view = float(s["ViewFactorToSky"])
         if area <= 0:
             continue
-        wind = wind_speed * factor * (max(zone_heights[zone], 0.0) / boundary_layer) ** exponent
+        profile = factor * (max(zone_heights[zone], 0.0) / boundary_layer) ** exponent  # v_z / v_met
+        wind = wind_speed * profile
+        forced_film = None if forced is None or name not in forced else forced[name] * math.sqrt(profile)
         if cls in _WINDOW_CLASSES:
             w = windows_by_construction.get(construction)
             if w is None:
@@ -243,7 +304,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             windows.append(Window(name=name, zone=zone, area=area, u_value=u, shgc=w["shgc"],
                                   transmittance=min(w["transmittance"], w["shgc"]), azimuth=azimuth, tilt=tilt,
                                   panes=_panes(w, u), sky_view=sky_view,
-                                  outside_resistance=outside_film(wind, 0.84)))
+                                  outside_resistance=outside_film(wind, 0.84), forced_film=forced_film))
             continue
         c = constructions.get(construction)
         if c is None:
@@ -256,7 +317,8 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             common["position"] = "wall"
         if boundary == "EXTERNALENVIRONMENT":
             elements.append(Element(kind="exterior", sunlit=sunlit, sky_view=sky_view,
-                                    outside_resistance=outside_film(wind, a["thermal_out"]), **common))
+                                    outside_resistance=outside_film(wind, a["thermal_out"]), forced_film=forced_film,
+                                    **common))
         elif boundary.casefold() in _GROUND_BOUNDARIES:
             elements.append(Element(kind="ground", **common))
         elif boundary == name:
@@ -357,8 +419,10 @@ def _ventilation(objects: list[dict[str, Any]], hourly: dict[str, dict[str, np.n
 
 
 def schedules_from_outputs(hourly: dict[str, dict[str, np.ndarray]], zones: tuple[str, ...],
-                           ventilation: list[dict[str, Any]], n_hours: int = 8760) -> Schedules:
-    """Per-zone schedules (see `Schedules`) from the hourly outputs of `VARIABLES` and the ventilation objects."""
+                           ventilation: list[dict[str, Any]], n_hours: int = 8760,
+                           wind: tuple[np.ndarray, np.ndarray] | None = None) -> Schedules:
+    """Per-zone schedules (see `Schedules`) from the hourly outputs of `VARIABLES`, the ventilation objects and
+    the weather file's hourly (wind speed m/s, direction deg)."""
     def get(name: str, zone: str) -> np.ndarray:
         return hourly[name].get(zone, np.zeros(n_hours))
 
@@ -376,8 +440,9 @@ def schedules_from_outputs(hourly: dict[str, dict[str, np.ndarray]], zones: tupl
         cols["infiltration"].append(C_AIR * get("Zone Infiltration Mass Flow Rate", z))
     deficit = SIGMA * ((_site(hourly, "Site Outdoor Air Drybulb Temperature") + 273.15) ** 4
                        - (_site(hourly, "Site Sky Temperature") + 273.15) ** 4)
+    speed, direction = (None, None) if wind is None else (np.asarray(w[:n_hours], dtype=float) for w in wind)
     return Schedules(zones=zones, sky_deficit=deficit, ventilation=_ventilation(ventilation, hourly),
-                     **{k: np.column_stack(v) for k, v in cols.items()})
+                     wind_speed=speed, wind_direction=direction, **{k: np.column_stack(v) for k, v in cols.items()})
 
 
 def _run_model(model: dict[str, Any], ground12: list[float], period: str, schedules: list[str]) -> dict[str, Any]:
@@ -472,8 +537,9 @@ def load_for_physics(source: Source | BuildingSpec, weather: Source, settings: M
 
 def run_envelope_model(source: Source, weather: Path, ground12: list[float], work: Path, *,
                        period: str = "01-01:12-31", progress: bool = True, spec: BuildingSpec | None = None
-                       ) -> tuple[Path, BuildingSpec, list]:
-    """Run the model free-floating over a period ('MM-DD:MM-DD') in `work`; (output folder, spec, ventilation).
+                       ) -> tuple[Path, BuildingSpec, list, dict[str, float]]:
+    """Run the model free-floating over a period ('MM-DD:MM-DD') in `work`; (output folder, spec, ventilation,
+    the faces' forced convection `forced_convection`).
 
     The output folder holds eplusout.eio, eplustbl.htm (Envelope Summary) and eplusout.csv.
     spec: the source's `load_building` spec, when the caller has it already.
@@ -486,14 +552,17 @@ def run_envelope_model(source: Source, weather: Path, ground12: list[float], wor
     ventilation = ventilation_objects(model, floors, volumes)
     run_model = _run_model(model, ground12, period, sorted({v["schedule"] for v in ventilation}))
     run_file = save_epjson(run_model, work / "run" / "envelope.epJSON")
-    return run_energyplus(run_file, weather, work / "run", progress=progress), spec, ventilation
+    out = run_energyplus(run_file, weather, work / "run", progress=progress)
+    return out, spec, ventilation, forced_convection(model)
 
 
-def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float) -> EnvelopeData:
-    """The envelope of a run's eplusout.eio, zone volumes and heights from the spec, at a mean wind speed (m/s)."""
+def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float,
+                      forced: dict[str, float] | None = None) -> EnvelopeData:
+    """The envelope of a run's eplusout.eio, zone volumes and heights from the spec, at a mean wind speed (m/s);
+    forced: the faces' `forced_convection`."""
     return parse_envelope((out / "eplusout.eio").read_text(errors="replace"),
                           {z.name.upper(): float(z.volume) for z in spec.zones},
-                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed)
+                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced)
 
 
 def extract(source: Source, weather: Path, ground12: list[float], *, progress: bool = True,
@@ -505,10 +574,15 @@ def extract(source: Source, weather: Path, ground12: list[float], *, progress: b
     """
     with tempfile.TemporaryDirectory(prefix="bear-fmu-envelope-") as tmp:
         work = Path(keep_dir) if keep_dir is not None else Path(tmp)
-        out, spec, ventilation = run_envelope_model(source, weather, ground12, work, progress=progress, spec=spec)
+        out, spec, ventilation, forced = run_envelope_model(source, weather, ground12, work, progress=progress,
+                                                            spec=spec)
         hourly = read_hourly(out / "eplusout.csv", VARIABLES + (SCHEDULE_VALUE,))
-        envelope = envelope_from_run(out, spec, float(np.mean(_site(hourly, "Site Wind Speed"))))
-        schedules = schedules_from_outputs(hourly, envelope.zones, ventilation)
+        envelope = envelope_from_run(out, spec, float(np.mean(_site(hourly, "Site Wind Speed"))), forced)
+        from bear_fmu.weather import read_epw
+
+        epw = read_epw(weather).data
+        schedules = schedules_from_outputs(hourly, envelope.zones, ventilation,
+                                           wind=(epw["wind_speed"].to_numpy(), epw["wind_direction"].to_numpy()))
     return {ENVELOPE_KEY: envelope.to_dict(), SCHEDULES_KEY: schedules.to_dict()}
 
 

@@ -65,6 +65,8 @@ R_SE = 0.04  # m2K/W: the standard external surface resistance (ISO 6946), when 
 H_CONV_WALL = 1.31
 H_CONV_UP = 9.482 / (7.238 - 1.0)
 H_CONV_DOWN = 1.810 / (1.382 + 1.0)
+H_CONV_MIN = 0.1  # W/m2K: EnergyPlus's lower limit of convection coefficients
+SPARROW = 2.537  # TARP's forced convection: h_f = 2.537 W_f R_f sqrt(P v_z / A) (Sparrow et al.)
 C_MASSLESS = 1000.0  # J/m2K: a layer lighter than this stores no heat worth a state
 TAU_SLAB = 7200.0  # s: target time constant R C of one slab of a layer
 MAX_SLABS = 4
@@ -97,6 +99,24 @@ def inside_film(position: str, thermal_absorptance: float, heat_flow: str | None
     return h_c, 4.0 * thermal_absorptance * SIGMA * T_MEAN_K ** 3
 
 
+def natural_convection(dt: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """TARP's natural convection (W/m2K) of faces dt K warmer than the air they face, whose normal (into that air)
+    has vertical component `up` (1 facing up, -1 down, 0 vertical): Walton's 9.482 |dt|^(1/3) / (7.238 - |up|)
+    where the air is unstable (dt up > 0), else 1.810 |dt|^(1/3) / (1.382 + |up|) (both 1.31 |dt|^(1/3) upright),
+    no lower than EnergyPlus's limit H_CONV_MIN."""
+    a = np.cbrt(np.abs(dt))
+    u = np.abs(up)
+    return np.maximum(np.where(dt * up > 0, 9.482 * a / (7.238 - u), 1.810 * a / (1.382 + u)), H_CONV_MIN)
+
+
+def windward_factor(wind_direction: np.ndarray, azimuth: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """TARP's wind factor W_f: 1 for faces the wind meets within 100 deg of their normal and for (nearly)
+    horizontal faces (|up| >= 0.98), 0.5 for leeward ones; directions in degrees clockwise from north, the wind's
+    the direction it comes from. Broadcasts (hours, faces)."""
+    off = np.abs((np.asarray(wind_direction) - np.asarray(azimuth) + 180.0) % 360.0 - 180.0)
+    return np.where((off <= 100.0) | (np.abs(up) >= 0.98), 1.0, 0.5)
+
+
 def heat_flow_direction(kind: str, position: str) -> str | None:
     """Which way heat mostly flows through a horizontal element: out of the zones through roofs and skylights
     ("up"), into the ground and out through exposed floors ("down"), upward through floors between zones
@@ -114,6 +134,11 @@ def outside_film(wind_speed: float, emissivity: float) -> float:
     ISO 6946:2017 Annex C's convective h_ce = 4 + 4 v plus the linearised long-wave coefficient.
     """
     return 1.0 / (4.0 + 4.0 * wind_speed + 4.0 * emissivity * SIGMA * T_MEAN_K ** 3)
+
+
+def outside_convection(outside_resistance: float, emissivity: float) -> float:
+    """The convective part (W/m2K) of an exterior film of `outside_resistance` (its linearised long-wave removed)."""
+    return 1.0 / outside_resistance - 4.0 * emissivity * SIGMA * T_MEAN_K ** 3
 
 
 def rated_films(u_value: float) -> tuple[float, float]:
@@ -144,7 +169,9 @@ class Element:
     (wall/floor/ceiling). Outside face: solar_absorptance (absorbs solar only when `sunlit`), emissivity_out,
     sky_view; azimuth/tilt in degrees (EnergyPlus's: azimuth clockwise from north, tilt 0 facing up). Inside
     face: emissivity_in, solar_absorptance_in. An inter-zone element's outside face is the other zone's inside face.
-    outside_resistance: the exterior film in m2K/W (exterior elements).
+    outside_resistance: the exterior film in m2K/W (exterior elements), the state matrix's; forced_film: TARP's
+    forced-convection factor of the outside face, 2.537 R_f sqrt(P v_z / (A v_met)) in W/m2K per sqrt(m/s) of the
+    station's wind (None: the film stays at outside_resistance), see `forced_convection`.
     """
 
     name: str
@@ -163,6 +190,7 @@ class Element:
     emissivity_in: float = 0.9
     solar_absorptance_in: float = 0.7
     outside_resistance: float = R_SE
+    forced_film: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ELEMENT_KINDS:
@@ -193,8 +221,8 @@ class Window:
     incidence.
 
     panes: number of glass panes (drives the angular transmittance); azimuth/tilt in degrees;
-    outside_resistance: the exterior film at the site in m2K/W. The glazing's own resistance, face to face,
-    is 1/U less the rating's films (`rated_films`).
+    outside_resistance: the exterior film at the site in m2K/W (forced_film as for `Element`). The glazing's own
+    resistance, face to face, is 1/U less the rating's films (`rated_films`).
     """
 
     name: str
@@ -209,6 +237,7 @@ class Window:
     sky_view: float = 0.5
     emissivity: float = 0.84
     outside_resistance: float = R_SE
+    forced_film: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.area > 0 and self.u_value > 0):
@@ -389,7 +418,9 @@ def merge_elements(elements: tuple[Element, ...]) -> list[Element]:
         key = _merge_key(e)
         if key in groups:
             g = groups[key]
-            groups[key] = Element(**{**g.__dict__, "area": g.area + e.area})
+            forced = None if g.forced_film is None or e.forced_film is None else (
+                (g.forced_film * g.area + e.forced_film * e.area) / (g.area + e.area))  # the film per m2 of both
+            groups[key] = Element(**{**g.__dict__, "area": g.area + e.area, "forced_film": forced})
         else:
             groups[key] = e
     return list(groups.values())
@@ -426,6 +457,28 @@ class ZoneMaps:
 
 
 @dataclass(frozen=True)
+class FilmMaps:
+    """The convective films that follow the hour and the state (TARP), one per face of the full network.
+
+    node: the face's node; air: the zone whose air it faces (-1: outdoors); area (m2); nominal: its coefficient
+    in the state matrix (W/m2K); up: the vertical component of its normal into that air; forced: TARP's
+    forced-convection factor (W/m2K per sqrt(m/s) of the station's wind; 0 inside); azimuth (deg) for the wind
+    factor; emissivity: outside, the long-wave emissivity whose exchange with the air's temperature follows the
+    face's own temperature (0 inside: the linearised exchange stays). See gains.py for how the hour's coefficient
+    enters.
+    """
+
+    node: np.ndarray
+    air: np.ndarray
+    area: np.ndarray
+    nominal: np.ndarray
+    up: np.ndarray
+    forced: np.ndarray
+    azimuth: np.ndarray
+    emissivity: np.ndarray
+
+
+@dataclass(frozen=True)
 class EnvelopeModel:
     """The envelope physics of one building: state space, reduced network and the gain/solar maps.
 
@@ -442,6 +495,7 @@ class EnvelopeModel:
     window_groups: tuple[tuple[float, float, int], ...]
     people_radiant_fraction: np.ndarray
     network: RCNetwork
+    films: FilmMaps
 
 
 def _attach(net: _Net, e: Element, prev: int | None, prev_is_boundary: bool, node: int, r: float, where: str) -> None:
@@ -456,24 +510,27 @@ def _attach(net: _Net, e: Element, prev: int | None, prev_is_boundary: bool, nod
         net.link(prev, node, e.area / r)
 
 
-def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int], star: list[int]
-                  ) -> tuple[list[tuple[Element, int, int | None]], dict[int, list[tuple[int, float, float]]]]:
+def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int], star: list[int],
+                  faces: list[tuple]) -> tuple[list[tuple[Element, int, int | None]],
+                                               dict[int, list[tuple[int, float, float]]]]:
     """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces.
 
     Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, is floor) tuples.
+    faces: gets a `FilmMaps` row (node, air, area, nominal, up, forced, azimuth) per inside face.
     """
     zone_of = _zone_lookup(data, order)
     placed: list[tuple[Element, int, int | None]] = []
     surfaces: dict[int, list[tuple[int, float, float, bool]]] = {i: [] for i in range(len(order))}
 
-    def inside_node(e: Element, zone: int, label: str) -> int:
-        """An inside surface node of element e in a zone, joined to its air and star nodes."""
+    def inside_node(e: Element, zone: int, label: str, up: float) -> int:
+        """An inside surface node of element e in a zone, joined to its air and star nodes; `up` as in FilmMaps."""
         node = net.node(f"{label}:in[{order[zone]}]")
         h_c, h_r = inside_film(e.position, e.emissivity_in, heat_flow_direction(e.kind, e.position))
         net.link(node, air[zone], h_c * e.area)
         net.link(node, star[zone], h_r * e.area)
         surfaces[zone].append((node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
                                e.position == "floor"))
+        faces.append((node, zone, e.area, h_c, up, 0.0, 0.0, 0.0))
         return node
 
     for k, e in enumerate(merge_elements(data.elements)):
@@ -483,9 +540,14 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
         chain = slabs(layers)
         # Build from the outside in: `prev` is the node the next resistance starts from.
         outside = None
+        # EnergyPlus's tilt is that of the outward normal: the inside face looks the other way.
+        up = math.cos(math.radians(e.tilt))
         if e.kind == "exterior":
             outside = net.node(f"{label}:out")
             net.boundary(outside, e.area / e.outside_resistance)
+            if e.forced_film is not None:
+                faces.append((outside, -1, e.area, outside_convection(e.outside_resistance, e.emissivity_out), up,
+                              e.forced_film, e.azimuth, e.emissivity_out))
             prev, prev_is_boundary = outside, False
         elif e.kind == "ground":
             prev, prev_is_boundary = None, True
@@ -495,7 +557,7 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
             mirrored = {"floor": "ceiling", "ceiling": "floor"}.get(e.position, "wall")
             far_side = Element(**{**e.__dict__, "position": mirrored, "emissivity_in": e.emissivity_out,
                                   "solar_absorptance_in": e.solar_absorptance})
-            prev = inside_node(far_side, other, label)
+            prev = inside_node(far_side, other, label, up)
             prev_is_boundary = False
         else:  # adiabatic: the chain starts at a node with no other connection
             prev, prev_is_boundary = None, False
@@ -503,7 +565,7 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
             node = net.node(f"{label}:m{j}", c * e.area)
             _attach(net, e, prev, prev_is_boundary, node, r, f"in front of its layer node {j}")
             prev, prev_is_boundary = node, False
-        inside = inside_node(e, zone, label)
+        inside = inside_node(e, zone, label, -up)
         _attach(net, e, prev, prev_is_boundary, inside, chain[-1][0], "between its last layer and its inside face")
         placed.append((e, inside, outside))
     return placed, surfaces
@@ -591,13 +653,19 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     net = _Net()
     air = [net.node(f"air[{z}]", c) for z, c in zip(order, air_c)]
     star = [net.node(f"star[{z}]") for z in order]
-    placed, surfaces = _add_elements(net, data, order, air, star)
+    faces: list[tuple] = []
+    placed, surfaces = _add_elements(net, data, order, air, star, faces)
     window_nodes: list[tuple[Window, int, int]] = []
     for k, w in enumerate(data.windows):
         zone = zone_of[w.zone.casefold()]
         h_c, h_r = window_film(w)
         outside = net.node(f"W{k}:{w.name}:out")
         node = net.node(f"W{k}:{w.name}:in[{order[zone]}]")
+        up = math.cos(math.radians(w.tilt))
+        faces.append((node, zone, w.area, h_c, -up, 0.0, 0.0, 0.0))
+        if w.forced_film is not None:
+            faces.append((outside, -1, w.area, outside_convection(w.outside_resistance, w.emissivity), up,
+                          w.forced_film, w.azimuth, w.emissivity))
         net.boundary(outside, w.area / w.outside_resistance)
         net.link(outside, node, w.area / w.glass_resistance)
         net.link(node, air[zone], h_c * w.area)
@@ -667,7 +735,9 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     return EnvelopeModel(
         ss=ss, net=red, zones=ZoneMaps(conv, rad, sw), solar=SolarMaps(opaque, w_beam, w_diff, sky),
         infiltration_mean=g_inf, opaque_groups=tuple(og), window_groups=tuple(wg),
-        people_radiant_fraction=prf, network=_summary_network(data, zones, air_c, g_inf, zone_of))
+        people_radiant_fraction=prf, network=_summary_network(data, zones, air_c, g_inf, zone_of),
+        films=FilmMaps(*(np.array([f[i] for f in faces], dtype=int if i < 2 else float).reshape(-1)
+                         for i in range(8))))
 
 
 def _summary_network(data: EnvelopeData, zones: tuple, air_c: np.ndarray, g_inf: np.ndarray,

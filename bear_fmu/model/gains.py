@@ -32,10 +32,13 @@ from typing import Any
 
 import numpy as np
 
-from .envelope import EnvelopeModel, decode_array, encode_array
+from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, decode_array, encode_array, natural_convection,
+                       windward_factor)
 from .occupancy import sensible_heat_in_t
 
 HOUR_S = 3600.0
+KELVIN = 273.15
+WIND_FIELDS = ("wind_speed", "wind_direction")  # the weather station's, m/s and deg clockwise from north
 SCHEDULE_FIELDS = ("convective", "radiant", "shortwave", "occupants", "activity", "infiltration")
 NO_LIMIT = 100.0  # degC: EnergyPlus's default temperature limits of ventilation are +-100
 
@@ -87,7 +90,8 @@ class Schedules:
     convective, radiant, shortwave: lights and equipment heat in W; occupants: people; activity: W/person;
     infiltration: conductance to outdoor air in W/K (c_air times the mass flow). sky_deficit (n_h,): the
     site's long-wave sky deficit sigma (T_out^4 - T_sky^4) in W/m2. ventilation: temperature-controlled
-    outdoor airflows.
+    outdoor airflows. wind_speed, wind_direction (n_h,): the weather station's (m/s, deg clockwise from north,
+    where the wind comes from), for the exterior films' forced convection.
     """
 
     zones: tuple[str, ...]
@@ -99,6 +103,8 @@ class Schedules:
     infiltration: np.ndarray
     sky_deficit: np.ndarray
     ventilation: tuple[Ventilation, ...] = ()
+    wind_speed: np.ndarray | None = None
+    wind_direction: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         shape = (self.convective.shape[0], len(self.zones))
@@ -106,6 +112,7 @@ class Schedules:
             if getattr(self, name).shape != shape:
                 raise ValueError(f"schedule {name} has shape {getattr(self, name).shape}, expected {shape}")
         for name, series in [("sky_deficit", self.sky_deficit)] + [
+                (name, getattr(self, name)) for name in WIND_FIELDS if getattr(self, name) is not None] + [
                 (f"ventilation[{v.zone}]", v.conductance) for v in self.ventilation]:
             if series.shape != shape[:1]:
                 raise ValueError(f"{name} has shape {series.shape}, expected {shape[:1]}")
@@ -119,6 +126,7 @@ class Schedules:
         """A JSON-compatible dict (arrays compressed, see `encode_array`)."""
         return {"zones": list(self.zones), "sky_deficit": encode_array(self.sky_deficit),
                 "ventilation": [v.to_dict() for v in self.ventilation],
+                **{k: encode_array(getattr(self, k)) for k in WIND_FIELDS if getattr(self, k) is not None},
                 **{k: encode_array(getattr(self, k)) for k in SCHEDULE_FIELDS}}
 
     @classmethod
@@ -126,6 +134,7 @@ class Schedules:
         """Schedules from `to_dict` output."""
         return cls(zones=tuple(data["zones"]), sky_deficit=decode_array(data["sky_deficit"]),
                    ventilation=tuple(Ventilation.from_dict(v) for v in data.get("ventilation", [])),
+                   **{k: decode_array(data[k]) for k in WIND_FIELDS if k in data},
                    **{k: decode_array(data[k]) for k in SCHEDULE_FIELDS})
 
     def infiltration_mean(self) -> dict[str, float]:
@@ -217,10 +226,19 @@ class EnvelopeGains:
         self.solar = solar
         og, wg = len(model.opaque_groups), len(model.window_groups)
         s = model.solar
+        films = model.films
+        n_f = len(films.node)
+        n_all = len(model.net.full_capacity)
+        # A film's heat enters its face and, inside, leaves the zone's air node: one column each.
+        film_map = np.zeros((n_all, n_f))
+        film_map[films.node, np.arange(n_f)] = 1.0
+        inside = films.air >= 0
+        air_nodes = [model.net.node_index[f"air[{zone_names[i]}]"] for i in films.air[inside]]
+        film_map[air_nodes, np.flatnonzero(inside)] = -1.0
         # Source vector layout: [convective M | radiant M | short-wave M | opaque og | window beam wg |
-        # window diffuse wg | sky deficit (W/m2)].
+        # window diffuse wg | sky deficit (W/m2) | film heat n_f].
         self.W_full = np.hstack([model.zones.convective, model.zones.radiant, model.zones.shortwave, s.opaque,
-                                 s.window_beam, s.window_diffuse, s.sky_loss[:, None]])  # full network nodes
+                                 s.window_beam, s.window_diffuse, s.sky_loss[:, None], film_map])  # full network
         self.W = np.ascontiguousarray(model.net.inject @ self.W_full)  # states
         n_src = self.W.shape[1]
         self.src = slice(n + 4, n + 4 + n_src)  # in z
@@ -228,6 +246,9 @@ class EnvelopeGains:
         self.size = n + 4 + n_src + m
         self._sun = slice(n + 4 + 3 * m, n + 4 + 3 * m + og + 2 * wg)
         self._internal = slice(n + 4, n + 4 + 3 * m)
+        self._sky_at = n + 4 + 3 * m + og + 2 * wg
+        self._film = slice(self._sky_at + 1, self._sky_at + 1 + n_f)
+        self.film_columns = slice(self._film.start - self.src.start, self._film.stop - self.src.start)  # of src
         self._has_sun = og + wg > 0
         self.f_rad = model.people_radiant_fraction
         self.g_mean = model.infiltration_mean
@@ -244,6 +265,7 @@ class EnvelopeGains:
         h[:, self.src] = self.W[:m]
         h[:, self.air] = np.eye(m)
         self._H_T = np.ascontiguousarray((h / self.g_air[:, None]).T)
+        self._init_films(model, films)
         if schedules is not None:
             cols = _reorder(tuple((z.casefold(),) for z in schedules.zones),
                             tuple((z.casefold(),) for z in zone_names), "schedule zone")
@@ -283,6 +305,75 @@ class EnvelopeGains:
         self._shared_hours = (self._has_sun and solar is not None and schedules is not None
                               and self._solar_hours == self._n_hours)
 
+    def _init_films(self, model: EnvelopeModel, films: FilmMaps) -> None:
+        """The faces' temperatures from z (massless nodes, Kron), and what their film correction needs."""
+        net, n = model.net, self.n
+        massless = net.full_capacity == 0
+        states = ~massless
+        where = np.full(len(massless), -1)
+        where[massless] = np.arange(int(massless.sum()))
+        pick = np.eye(int(massless.sum()))[:, where[films.node]]
+        rows = np.linalg.solve(net.full_G[np.ix_(massless, massless)], pick).T  # G_mm symmetric
+        # T_face = rows (B_m T_b + q_m - G_ms x): q_m the sources' heat at the massless nodes (not the films').
+        h = np.zeros((len(films.node), self.size))
+        h[:, :n] = -rows @ net.full_G[np.ix_(massless, states)]
+        h[:, n:n + 2] = rows @ net.full_b[massless]
+        h[:, self.src] = rows @ self.W_full[massless]
+        h[:, self._film] = 0.0
+        self._face_T = np.ascontiguousarray(h.T)
+        self._films_air = films.air[films.air >= 0]
+        self._film_area, self._film_nominal, self._film_up = films.area, films.nominal, films.up
+        self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance
+        self._inside = np.flatnonzero(films.air >= 0)
+        self._outside = np.flatnonzero(films.air < 0)
+        self._film_zone = np.zeros((len(self._inside), self.m))  # inside face -> its zone
+        self._film_zone[np.arange(len(self._inside)), films.air[self._inside]] = 1.0
+        self._forced = None
+        if self._outside.size:
+            s = self.schedules
+            if s is None or s.wind_speed is None or s.wind_direction is None:
+                raise ValueError("exterior films with forced convection need the schedules' wind_speed and "
+                                 "wind_direction")
+            o = self._outside
+            self._film_eps = SIGMA * films.emissivity[o]
+            self._film_hr = 4.0 * self._film_eps * T_MEAN_K ** 3
+            w_f = windward_factor(s.wind_direction[:, None], films.azimuth[None, o], films.up[None, o])
+            self._forced = w_f * films.forced[None, o] * np.sqrt(np.maximum(s.wind_speed, 0.0))[:, None]
+
+    def _film_heat(self, z: np.ndarray, k: int | np.ndarray | None) -> None:
+        """Write each face's film correction into z (W into the face): the hour's TARP coefficient (natural
+        convection at the face's own temperature difference, forced at the hour's wind outside) less the state
+        matrix's, a conductance change dg across the film, taken quasi-steady.
+
+        Each face f at the temperature T_f the network gives it, of own conductance G_f, takes
+        s = dg / (1 + dg / G_f). Outside: s (T_out - T_f). Inside, the zone's faces and its air (at the step's
+        start T_a0, conductance G_a) settle together: T_a = (G_a T_a0 + sum s T_f) / (G_a + sum s), and face f
+        takes s (T_a - T_f) from the air, which loses as much. The films depend on the state and the weather,
+        not on the step's own air heat (HVAC): the node heat stays affine in it, as controllers take it.
+        """
+        z[..., self._film] = 0.0  # the balances below are those without any film change
+        t_face = z @ self._face_T
+        o, i = self._outside, self._inside
+        t_out = _column(z[..., self.n])
+        t_air0 = z[..., :self.m]  # the air at the step's start: the films do not see this step's own air heat
+        t_across = np.empty_like(t_face)
+        t_across[..., o] = t_out
+        t_across[..., i] = t_air0[..., self._films_air]
+        h = natural_convection(t_face - t_across, self._film_up)
+        if self._forced is not None:
+            t_k, a_k = t_face[..., o] + KELVIN, t_across[..., o] + KELVIN
+            # Forced convection, and long-wave to the air's temperature at the face's own: eps sigma
+            # (T_s^2 + T_a^2)(T_s + T_a) instead of the matrix's 4 eps sigma T^3 at 20 C.
+            h[..., o] += self._forced[k] + self._film_eps * (t_k * t_k + a_k * a_k) * (t_k + a_k) - self._film_hr
+        dg = self._film_area * (h - self._film_nominal)
+        s = dg / (1.0 + dg / self._film_g)
+        if i.size:
+            s_in = s[..., i]
+            total = s_in @ self._film_zone
+            t_air = (self.g_air * t_air0 + (s_in * t_face[..., i]) @ self._film_zone) / (self.g_air + total)
+            t_across[..., i] = t_air[..., self._films_air]
+        z[..., self._film] = s * (t_across - t_face)
+
     def step_vector(self, x: np.ndarray, t_out: float | np.ndarray, t_ground: float | np.ndarray,
                     ghi: float | np.ndarray) -> np.ndarray:
         """A new step vector z (see the class) holding the state (degC) and the weather; zeros elsewhere."""
@@ -318,6 +409,7 @@ class EnvelopeGains:
                 weights[..., 0, 3] = ghi
                 np.matmul(weights, self._sun_h[i], out=z[..., None, self._sun])
         if self.schedules is None:
+            self._film_heat(z, None)
             return
         k = hour[0] if self._shared_hours else _hour(t, self._n_hours)[0]
         t_air, t_out = z[..., :m], z[..., n]
@@ -330,7 +422,8 @@ class EnvelopeGains:
             sens = self._people_in_hour(k, t_air)
             src[..., :m] += self._f_conv * sens
             src[..., m:2 * m] += self.f_rad * sens
-        src[..., -1] = self._sky[k]
+        z[..., self._sky_at] = self._sky[k]
+        self._film_heat(z, k)
         if self._vents:
             runs = _runs(t_air[..., self._vent_zone], _column(t_out), *self._vent_limits)
             dg = self._dg[k] + (runs * self._vent_g[k]) @ self._vent_map
