@@ -172,13 +172,10 @@ class Stepper:
         self._inv_m = 1.0 / m
         self._gains = model._gains
         if self._gains is not None:
-            # The envelope's step takes its sources and air-node heat, not a heat flow per node:
-            # x' = F_g [x, T_out, T_ground, ghi, q_nl, sources, q_air], B_heat @ [W | I_air] folded into F_g.
+            # The envelope's step takes its sources, air-node heat and films, not a heat flow per node:
+            # x' = F_g [x, T_out, T_ground, ghi, q_nl, sources, q_air, films], B_heat @ heat_map folded into F_g.
             g = self._gains
-            heat_map = np.zeros((n, g.size - n - 4))
-            heat_map[:, : g.W.shape[1]] = g.W
-            heat_map[np.arange(m), g.W.shape[1] + np.arange(m)] = 1.0
-            self._F_g = _transition(model, d, heat_map)
+            self._F_g = _transition(model, d, g.heat_map)
             self._z_g = np.zeros(g.size)
             self._x_g, self._air_g, self._heat_air_g = self._z_g[:n], self._z_g[:m], self._z_g[g.air]
 

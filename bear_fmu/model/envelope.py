@@ -99,14 +99,23 @@ def inside_film(position: str, thermal_absorptance: float, heat_flow: str | None
     return h_c, 4.0 * thermal_absorptance * SIGMA * T_MEAN_K ** 3
 
 
-def natural_convection(dt: np.ndarray, up: np.ndarray) -> np.ndarray:
+def walton(up: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per face of normal's vertical component `up`: (sign of up, unstable coefficient 9.482 / (7.238 - |up|),
+    stable coefficient 1.810 / (1.382 + |up|)), `natural_convection`'s factors of |dt|^(1/3)."""
+    u = np.abs(up)
+    return np.sign(up), 9.482 / (7.238 - u), 1.810 / (1.382 + u)
+
+
+def natural_convection(dt: np.ndarray, up: np.ndarray, factors: tuple | None = None) -> np.ndarray:
     """TARP's natural convection (W/m2K) of faces dt K warmer than the air they face, whose normal (into that air)
     has vertical component `up` (1 facing up, -1 down, 0 vertical): Walton's 9.482 |dt|^(1/3) / (7.238 - |up|)
     where the air is unstable (dt up > 0), else 1.810 |dt|^(1/3) / (1.382 + |up|) (both 1.31 |dt|^(1/3) upright),
-    no lower than EnergyPlus's limit H_CONV_MIN."""
-    a = np.cbrt(np.abs(dt))
-    u = np.abs(up)
-    return np.maximum(np.where(dt * up > 0, 9.482 * a / (7.238 - u), 1.810 * a / (1.382 + u)), H_CONV_MIN)
+    no lower than EnergyPlus's limit H_CONV_MIN. factors: `walton(up)`, when the caller keeps them."""
+    sign, unstable, stable = walton(up) if factors is None else factors
+    a = np.cbrt(dt)
+    h = np.where(a * sign > 0, unstable, stable)
+    h *= np.abs(a)
+    return np.maximum(h, H_CONV_MIN, out=h)
 
 
 def windward_factor(wind_direction: np.ndarray, azimuth: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -426,6 +435,23 @@ def merge_elements(elements: tuple[Element, ...]) -> list[Element]:
     return list(groups.values())
 
 
+def merge_windows(windows: tuple[Window, ...]) -> list[Window]:
+    """Lump a zone's windows of one glazing, orientation and film into one of summed area (same physics: their
+    faces share every temperature; the forced film is per m2, so area-weighted)."""
+    groups: dict[tuple, Window] = {}
+    for w in windows:
+        key = (w.zone.casefold(), w.u_value, w.shgc, w.transmittance, round(w.azimuth, 1), round(w.tilt, 1), w.panes,
+               round(w.sky_view, 2), w.emissivity, round(w.outside_resistance, 4), w.forced_film is None)
+        if key in groups:
+            g = groups[key]
+            forced = None if w.forced_film is None else (
+                (g.forced_film * g.area + w.forced_film * w.area) / (g.area + w.area))
+            groups[key] = Window(**{**g.__dict__, "area": g.area + w.area, "forced_film": forced})
+        else:
+            groups[key] = w
+    return list(groups.values())
+
+
 def window_groups(windows: tuple[Window, ...]) -> list[tuple[float, float, int]]:
     """Distinct (azimuth, tilt, panes) of the windows: one angular transmittance series each."""
     return sorted({(round(w.azimuth, 1), round(w.tilt, 1), w.panes) for w in windows})
@@ -460,12 +486,12 @@ class ZoneMaps:
 class FilmMaps:
     """The convective films that follow the hour and the state (TARP), one per face of the full network.
 
-    node: the face's node; air: the zone whose air it faces (-1: outdoors); area (m2); nominal: its coefficient
-    in the state matrix (W/m2K); up: the vertical component of its normal into that air; forced: TARP's
-    forced-convection factor (W/m2K per sqrt(m/s) of the station's wind; 0 inside); azimuth (deg) for the wind
-    factor; emissivity: outside, the long-wave emissivity whose exchange with the air's temperature follows the
-    face's own temperature (0 inside: the linearised exchange stays). See gains.py for how the hour's coefficient
-    enters.
+    Inside faces first. node: the face's node; air: the zone whose air it faces (-1: outdoors); area (m2);
+    nominal: its coefficient in the state matrix (W/m2K); up: the vertical component of its normal into that air;
+    forced: TARP's forced-convection factor (W/m2K per sqrt(m/s) of the station's wind; 0 inside); azimuth (deg)
+    for the wind factor; emissivity: outside, the long-wave emissivity whose exchange with the air's temperature
+    follows the face's own temperature (0 inside: the linearised exchange stays). See gains.py for how the hour's
+    coefficient enters.
     """
 
     node: np.ndarray
@@ -656,7 +682,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     faces: list[tuple] = []
     placed, surfaces = _add_elements(net, data, order, air, star, faces)
     window_nodes: list[tuple[Window, int, int]] = []
-    for k, w in enumerate(data.windows):
+    for k, w in enumerate(merge_windows(data.windows)):
         zone = zone_of[w.zone.casefold()]
         h_c, h_r = window_film(w)
         outside = net.node(f"W{k}:{w.name}:out")
@@ -729,6 +755,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
                     input_names=("T_out", "T_ground", "ghi") + tuple(f"Q[{s}]" for s in red.state_names),
                     n_zones=m)
 
+    inside_first = sorted(faces, key=lambda f: f[1] < 0)  # the faces facing a zone's air, then the outside ones
     prf = np.zeros(m)
     for name, f in zip(data.zones, data.people_radiant_fraction):
         prf[zone_of[name.casefold()]] = f
@@ -736,7 +763,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         ss=ss, net=red, zones=ZoneMaps(conv, rad, sw), solar=SolarMaps(opaque, w_beam, w_diff, sky),
         infiltration_mean=g_inf, opaque_groups=tuple(og), window_groups=tuple(wg),
         people_radiant_fraction=prf, network=_summary_network(data, zones, air_c, g_inf, zone_of),
-        films=FilmMaps(*(np.array([f[i] for f in faces], dtype=int if i < 2 else float).reshape(-1)
+        films=FilmMaps(*(np.array([f[i] for f in inside_first], dtype=int if i < 2 else float).reshape(-1)
                          for i in range(8))))
 
 

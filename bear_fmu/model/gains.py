@@ -31,9 +31,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import sparse
 
 from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, decode_array, encode_array, natural_convection,
-                       windward_factor)
+                       walton, windward_factor)
 from .occupancy import sensible_heat_in_t
 
 HOUR_S = 3600.0
@@ -213,9 +214,10 @@ def _reorder(keys_have: tuple, keys_want: tuple, what: str) -> np.ndarray:
 class EnvelopeGains:
     """Assembles the heat per state node (W) of an envelope model for a step, of one copy or a batch.
 
-    It works on a step vector z = [x (n) | T_out, T_ground, ghi | q_nl | sources (S) | air heat (m)], the
-    layout of `Stepper.advance`: `fill` writes the sources and the heat added at the air nodes from the state
-    and weather already in z, so one matrix takes z to the next state without a vector per node in between.
+    It works on a step vector z = [x (n) | T_out, T_ground, ghi | q_nl | sources (S) | air heat (m) | film heat
+    (faces)], the layout of `Stepper.advance`: `fill` writes the sources, the heat added at the air nodes and the
+    films' corrections from the state and weather already in z; `heat_map` takes z[n + 4:] to the heat per state,
+    so one matrix takes z to the next state without a vector per node in between.
     """
 
     def __init__(self, model: EnvelopeModel, zone_names: list[str], schedules: Schedules | None,
@@ -235,35 +237,36 @@ class EnvelopeGains:
         inside = films.air >= 0
         air_nodes = [model.net.node_index[f"air[{zone_names[i]}]"] for i in films.air[inside]]
         film_map[air_nodes, np.flatnonzero(inside)] = -1.0
-        # Source vector layout: [convective M | radiant M | short-wave M | opaque og | window beam wg |
-        # window diffuse wg | sky deficit (W/m2) | film heat n_f].
-        self.W_full = np.hstack([model.zones.convective, model.zones.radiant, model.zones.shortwave, s.opaque,
-                                 s.window_beam, s.window_diffuse, s.sky_loss[:, None], film_map])  # full network
-        self.W = np.ascontiguousarray(model.net.inject @ self.W_full)  # states
-        n_src = self.W.shape[1]
-        self.src = slice(n + 4, n + 4 + n_src)  # in z
-        self.air = slice(n + 4 + n_src, n + 4 + n_src + m)
-        self.size = n + 4 + n_src + m
+        # Source layout: [convective M | radiant M | short-wave M | opaque og | window beam wg | window diffuse wg |
+        # sky deficit (W/m2)], then the film heat; W_full (full network nodes) and `sources` take them in that order.
+        base = np.hstack([model.zones.convective, model.zones.radiant, model.zones.shortwave, s.opaque,
+                          s.window_beam, s.window_diffuse, s.sky_loss[:, None]])
+        self.W_full = np.hstack([base, film_map])
+        n_b = base.shape[1]
+        self.src = slice(n + 4, n + 4 + n_b)  # in z
+        self.air = slice(n + 4 + n_b, n + 4 + n_b + m)
+        self._film = slice(n + 4 + n_b + m, n + 4 + n_b + m + n_f)
+        self.size = n + 4 + n_b + m + n_f
+        self.film_columns = slice(n_b, n_b + n_f)  # of the `sources` vector
+        w = model.net.inject @ self.W_full  # per state
+        self.heat_map = np.hstack([w[:, :n_b], np.eye(n, m), w[:, n_b:]])  # z[n + 4:] -> heat per state (W)
+        self._heat_T = np.ascontiguousarray(self.heat_map.T)
         self._sun = slice(n + 4 + 3 * m, n + 4 + 3 * m + og + 2 * wg)
         self._internal = slice(n + 4, n + 4 + 3 * m)
         self._sky_at = n + 4 + 3 * m + og + 2 * wg
-        self._film = slice(self._sky_at + 1, self._sky_at + 1 + n_f)
-        self.film_columns = slice(self._film.start - self.src.start, self._film.stop - self.src.start)  # of src
         self._has_sun = og + wg > 0
         self.f_rad = model.people_radiant_fraction
         self.g_mean = model.infiltration_mean
         self._f_conv = 1.0 - self.f_rad
-        self._W_T = np.ascontiguousarray(self.W.T)
         # The air nodes' balance: G_a T_0 = q_a - sum_j G_aj x_j (j not a) + b_out T_out + b_ground T_ground,
-        # q_a the sources' and the direct heat at the air node: T_0 = z @ H.T.
+        # q_a the heat reaching the air node from z's sources, air heat and films: T_0 = z @ H.T.
         self.g_air = np.diag(model.net.G)[:m].copy()  # W/K
         rows = model.net.G[:m].copy()
         rows[np.arange(m), np.arange(m)] = 0.0
         h = np.zeros((m, self.size))
         h[:, :n] = -rows
         h[:, n], h[:, n + 1] = model.net.b_out[:m], model.net.b_ground[:m]
-        h[:, self.src] = self.W[:m]
-        h[:, self.air] = np.eye(m)
+        h[:, n + 4:] = self.heat_map[:m]
         self._H_T = np.ascontiguousarray((h / self.g_air[:, None]).T)
         self._init_films(model, films)
         if schedules is not None:
@@ -314,22 +317,27 @@ class EnvelopeGains:
         where[massless] = np.arange(int(massless.sum()))
         pick = np.eye(int(massless.sum()))[:, where[films.node]]
         rows = np.linalg.solve(net.full_G[np.ix_(massless, massless)], pick).T  # G_mm symmetric
-        # T_face = rows (B_m T_b + q_m - G_ms x): q_m the sources' heat at the massless nodes (not the films').
-        h = np.zeros((len(films.node), self.size))
+        # T_face = rows (B_m T_b + q_m - G_ms x): q_m the sources' heat at the massless nodes (not the films'),
+        # from z's part up to the sources.
+        self._prefix = self.src.stop
+        h = np.zeros((len(films.node), self._prefix))
         h[:, :n] = -rows @ net.full_G[np.ix_(massless, states)]
         h[:, n:n + 2] = rows @ net.full_b[massless]
-        h[:, self.src] = rows @ self.W_full[massless]
-        h[:, self._film] = 0.0
-        self._face_T = np.ascontiguousarray(h.T)
+        h[:, self.src] = rows @ self.W_full[massless][:, :self.film_columns.start]
+        # A face sees the states of its own part of the building only: a few per cent of h is not zero (below
+        # round-off dropped), so the product is sparse.
+        h[np.abs(h) < 1e-15 * np.abs(h).max(axis=1, keepdims=True)] = 0.0
+        self._face_rows = sparse.csr_matrix(h)
         self._films_air = films.air[films.air >= 0]
         self._film_area, self._film_nominal, self._film_up = films.area, films.nominal, films.up
         self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance
-        self._inside = np.flatnonzero(films.air >= 0)
-        self._outside = np.flatnonzero(films.air < 0)
-        self._film_zone = np.zeros((len(self._inside), self.m))  # inside face -> its zone
-        self._film_zone[np.arange(len(self._inside)), films.air[self._inside]] = 1.0
+        self._walton = walton(films.up)
+        n_in = int(np.count_nonzero(films.air >= 0))  # FilmMaps holds the inside faces first
+        self._inside, self._outside = slice(0, n_in), slice(n_in, len(films.node))
+        self._film_zone = np.zeros((n_in, self.m))  # inside face -> its zone
+        self._film_zone[np.arange(n_in), films.air[:n_in]] = 1.0
         self._forced = None
-        if self._outside.size:
+        if n_in < len(films.node):
             s = self.schedules
             if s is None or s.wind_speed is None or s.wind_direction is None:
                 raise ValueError("exterior films with forced convection need the schedules' wind_speed and "
@@ -351,15 +359,14 @@ class EnvelopeGains:
         takes s (T_a - T_f) from the air, which loses as much. The films depend on the state and the weather,
         not on the step's own air heat (HVAC): the node heat stays affine in it, as controllers take it.
         """
-        z[..., self._film] = 0.0  # the balances below are those without any film change
-        t_face = z @ self._face_T
+        t_face = (self._face_rows @ z[..., :self._prefix].T).T
         o, i = self._outside, self._inside
         t_out = _column(z[..., self.n])
         t_air0 = z[..., :self.m]  # the air at the step's start: the films do not see this step's own air heat
         t_across = np.empty_like(t_face)
         t_across[..., o] = t_out
         t_across[..., i] = t_air0[..., self._films_air]
-        h = natural_convection(t_face - t_across, self._film_up)
+        h = natural_convection(t_face - t_across, self._film_up, self._walton)
         if self._forced is not None:
             t_k, a_k = t_face[..., o] + KELVIN, t_across[..., o] + KELVIN
             # Forced convection, and long-wave to the air's temperature at the face's own: eps sigma
@@ -367,7 +374,7 @@ class EnvelopeGains:
             h[..., o] += self._forced[k] + self._film_eps * (t_k * t_k + a_k * a_k) * (t_k + a_k) - self._film_hr
         dg = self._film_area * (h - self._film_nominal)
         s = dg / (1.0 + dg / self._film_g)
-        if i.size:
+        if self._film_zone.size:
             s_in = s[..., i]
             total = s_in @ self._film_zone
             t_air = (self.g_air * t_air0 + (s_in * t_face[..., i]) @ self._film_zone) / (self.g_air + total)
@@ -466,7 +473,7 @@ class EnvelopeGains:
         in __init__). Batched: x (N, n), t and the weather scalars or (N,), q_air (N, zones) give (N, ...)."""
         z = self.step_vector(x, t_out, t_ground, ghi)
         self.fill(z, t, dni, dhi, q_air, internal_gains, people)
-        return z[..., self.src], z[..., self.air]
+        return np.concatenate([z[..., self.src], z[..., self._film]], axis=-1), z[..., self.air]
 
     def node_heat(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float,
                   dhi: float, q_air: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,
@@ -477,7 +484,6 @@ class EnvelopeGains:
         equipment; people: the scheduled occupants. Batched: x (N, n) with t and the weather scalars or (N,)
         and q_air (N, zones) give (N, n).
         """
-        src, direct = self.sources(t, x, t_out, t_ground, ghi, dni, dhi, q_air, internal_gains, people)
-        q = np.matmul(src, self._W_T, out=out)
-        q[..., : self.m] += direct
-        return q
+        z = self.step_vector(x, t_out, t_ground, ghi)
+        self.fill(z, t, dni, dhi, q_air, internal_gains, people)
+        return np.matmul(z[..., self.n + 4:], self._heat_T, out=out)
