@@ -197,7 +197,8 @@ class Stepper:
 
     def _load(self, z: np.ndarray, z_x: np.ndarray, z_air: np.ndarray, x: np.ndarray, t_out: float,
               t_ground: float, ghi: float) -> float:
-        """Put the state and weather into step vector z (z_x, z_air its state and air views); the mean air temperature."""
+        """Put the state and weather into step vector z (z_x, z_air: its state and air views); the mean air
+        temperature."""
         z_x[:] = x
         n = self.n
         z[n] = t_out

@@ -11,16 +11,21 @@ SI units, temperatures in degC. Per zone i:
   layer lighter than C_MASSLESS is a pure resistance. Node k: C_k dT_k/dt = sum_j (T_j - T_k) / R_jk;
 - its inside face s (massless): 0 = (T_last - T_s) A / R_tail + h_c A (T_a - T_s) + h_r A (T_star - T_s)
   + q_s, with h_r = 4 eps sigma T^3 (20 C) and the zone's radiant star node (massless) joining all its faces:
-  0 = sum_s h_r,s A_s (T_s - T_star). h_c is TARP's natural convection at 1 K (H_CONV_*; horizontal faces by
-  the element's heat-flow direction, `heat_flow_direction`). q_s: the radiant gains (by area x emissivity),
-  the short-wave ones and the transmitted diffuse solar (by area x solar absorptance), the transmitted beam
-  (on the floors), see gains.py;
+  0 = sum_s h_r,s A_s (T_s - T_star). In the state matrix h_c is TARP's natural convection at 1 K (H_CONV_*;
+  horizontal faces by the element's heat-flow direction, `heat_flow_direction`); each step then moves it to
+  TARP's at the face's own temperature difference (`natural_convection`, gains.py). q_s: the radiant gains
+  (by area x emissivity), the short-wave ones and the transmitted diffuse solar (by area x solar
+  absorptance), the transmitted beam (on the floors), see gains.py;
 - exterior elements: an outside face o (massless): 0 = (T_out - T_o) A / R_se + (T_1 - T_o) A / R_0
   + alpha A E_poa - eps F_sky beta A sigma (T_out^4 - T_sky^4) (sol-air, sky long-wave; R_se = `outside_film`,
-  ISO 6946 at the surface's wind speed); ground elements: the outside face at T_ground (EnergyPlus's F-factor
-  and ground boundaries, no film); inter-zone elements end on the other zone's inside face; adiabatic elements
-  and internal mass end adiabatically (EnergyPlus gives their two faces one temperature, so a symmetric
-  construction acts as its half with an adiabatic mid-plane);
+  ISO 6946 at the surface's mean wind speed, in the state matrix; where the model declares EnergyPlus's TARP
+  exterior algorithm, each step moves the film to TARP's: natural convection at the face's own temperature
+  difference plus Sparrow's forced 2.537 W_f R_f sqrt(P v_z / A) at the hour's wind (`windward_factor`), and
+  the long-wave exchange with the air's temperature to eps sigma (T_s^2 + T_a^2)(T_s + T_a)); ground
+  elements: the outside face at T_ground (EnergyPlus's F-factor and ground boundaries, no film); inter-zone
+  elements end on the other zone's inside face; adiabatic elements and internal mass end adiabatically
+  (EnergyPlus gives their two faces one temperature, so a symmetric construction acts as its half with an
+  adiabatic mid-plane);
 - windows (massless glazing): T_out -- R_se -- outside face -- R_glass (1/U less the rating's films) -- inside
   face -- (h_c: air, h_r: star); the sky loss at the outside face, the absorbed solar (SHGC - tau) at the inside;
 - infiltration: its yearly mean conductance c_air m_dot in the matrices; the hour's deviation, and ventilation
@@ -29,7 +34,9 @@ SI units, temperatures in degC. Per zone i:
 The massless nodes m are eliminated exactly (Kron reduction): with the states s (zone air first, then the
 element nodes), C_s dT_s/dt = -(G_ss - G_sm G_mm^-1 G_ms) T_s + (B_s - G_sm G_mm^-1 B_m) T_b + q_s + P q_m,
 P = -G_sm G_mm^-1 and T_b = (T_out, T_ground): heat injected at a massless node reaches the states through P,
-the rest flows straight to a boundary. The model is linear in the state and discretised exactly (ZOH).
+the rest flows straight to a boundary. The network is linear in the state and discretised exactly (ZOH); what
+varies with the hour or the state (films, airflows beyond the mean, occupants' polynomial, as BEAR's occupant
+heat) enters it as heat per node computed at each step's start (gains.py).
 """
 
 from __future__ import annotations

@@ -21,8 +21,17 @@ Per zone i and step (schedules are hourly means, held over their hour):
   windows E_b = DNI cos+(theta) IAM(theta), E_d = DHI F_sky IAM_sky + GHI rho F_gnd IAM_gnd:
   transmitted tau A E_b onto the floors, tau A E_d spread like short-wave gains, (SHGC - tau) A E at the glazing;
 - the long-wave loss of exterior surfaces to the sky, proportional to the hour's sky deficit
-  sigma (T_out^4 - T_sky^4) (a site series of the schedules, see envelope.py).
-All of it is one matrix W (n_states x sources) times a source vector assembled per step.
+  sigma (T_out^4 - T_sky^4) (a site series of the schedules, see envelope.py);
+- the films (envelope.py's FilmMaps): per face, the coefficient of the hour and state (TARP's natural
+  convection at the face's temperature difference from the air it faces at the step's start; outside also
+  the forced convection at the hour's wind and the long-wave exchange at the face's temperature) less the
+  state matrix's gives a conductance change dg, taken quasi-steady like the airflows: the face, at the
+  temperature T_f the network gives it (own conductance G_f), takes s (T_other - T_f) with
+  s = dg / (1 + dg / G_f); outside T_other = T_out; inside, the zone's faces and its air (G_a) settle
+  together, T_a = (G_a T_a0 + sum s T_f) / (G_a + sum s), the air losing what the faces take, which keeps the
+  fast air node stable however many faces change at once. The films do not see the step's own air heat, so
+  the node heat stays affine in it (the ideal controller and MPC rely on that).
+All of it is one heat map (n_states x the step vector's tail) times a vector assembled per step.
 """
 
 from __future__ import annotations

@@ -3,11 +3,11 @@
 Two parameterisations:
 - "classic": BEAR's code exactly (corner-based neighbour test on consecutive centroid layers, a roof on
   the last zone of every layer, outdoor coupling also for that zone).
-- "paper" (what "auto" takes where the building carries no envelope data): the paper's physics on the same bounding boxes: zones are neighbours when
-  their boxes share a wall (same height range, touching or overlapping footprints) or a floor/ceiling
-  (one box's top on the other's bottom, overlapping footprints); a roof only where no zone lies directly
-  above; outdoor coupling only through exterior walls, windows and roofs; ground coupling for zones on
-  the lowest floor.
+- "paper" (what "auto" takes where the building carries no envelope data): the paper's physics on the same
+  bounding boxes: zones are neighbours when their boxes share a wall (same height range, touching or
+  overlapping footprints) or a floor/ceiling (one box's top on the other's bottom, overlapping footprints); a
+  roof only where no zone lies directly above; outdoor coupling only through exterior walls, windows and
+  roofs; ground coupling for zones on the lowest floor.
 """
 
 from __future__ import annotations

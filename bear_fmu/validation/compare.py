@@ -14,8 +14,8 @@ of its temperatures at t_k and t_k+1 (trapezoid), so both sides are means over t
 
 Temperature metrics (degC), error = FMU - EnergyPlus: RMSE, MAE, bias (mean error), max |error|, per zone and
 over all zones. Energy (ideal-loads), with E = EnergyPlus and B = BEAR heating or cooling per month or step
-(kWh; the FMU's heat of a multiplied zone, one copy's, times its multiplier): NMBE = sum(E - B) / ((n - p) mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) /
-(n - p)) / mean(E), in % with p = 1, as in ASHRAE Guideline 14 (positive NMBE: BEAR under-predicts); the
+(kWh; the FMU's heat of a multiplied zone, one copy's, times its multiplier): NMBE = sum(E - B) / ((n - p)
+mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) / (n - p)) / mean(E), in % with p = 1, as in ASHRAE Guideline 14 (positive NMBE: BEAR under-predicts); the
 same per step of the total sensible load (heating + cooling). Daily swing ratio per zone: the model's mean
 within-day standard deviation of the temperature over EnergyPlus's (the zones that float: under ideal loads,
 those without a thermostat). The first `warmup_days` of the period are left out of every metric.

@@ -11,11 +11,11 @@ One step from t to t+h is the native model's
     x = model.stepper(h).advance(t, x, T_out, T_ground, ghi, dni, dhi, q_air=Q_hvac+Q_other, activity=activity,
                                  occupants=occupants, internal_gains=scheduled_gains, people=scheduled_occupants)
 (the same as stepping with q = model.node_heat(...) per node) with the inputs held at their value at t and the
-embedded weather sampled at t. Under paper and classic the node heat is Q_hvac+Q_other itself. Under the envelope physics it adds the building's hourly schedules
-(lights and equipment, occupants, infiltration, sky loss) of the year at t and the solar gains of each
-surface; the occupants inputs are people beyond the scheduled ones (their heat BEAR's, at the air node),
-so with the default full_occ = 0 and no inputs an envelope FMU is the free-floating building. The
-states beyond the zone air temperatures (envelope mass nodes) start where they would settle with every
+embedded weather sampled at t. Under paper and classic the node heat is Q_hvac+Q_other itself. Under the
+envelope physics it adds the building's hourly schedules (lights and equipment, occupants, infiltration, sky
+loss) of the year at t, the solar gains of each surface and the films' changes; the occupants inputs are
+people beyond the scheduled ones (their heat BEAR's, at the air node), so with the default full_occ = 0 and no
+inputs an envelope FMU is the free-floating building. The states beyond the zone air temperatures (envelope mass nodes) start where they would settle with every
 air node held at its T_start and no heat flowing to outdoors or the ground (`BuildingModel.zone_spread`).
 """
 
