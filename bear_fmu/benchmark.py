@@ -277,7 +277,7 @@ def bench_env(models: dict, budget: Budget) -> list[Row]:
 
 def bench_energyplus(models: dict, budget: Budget) -> list[Row]:
     """EnergyPlus 25.2 on the same prototype under the ideal-loads protocol, and the FMU year against it."""
-    from .validation.protocols import Period, Protocol
+    from .energyplus.protocols import Period, Protocol
     from .validation.traces import TraceRequest, run_trace
 
     period = Period.parse("01-01:01-07" if budget.quick else "01-01:12-31")

@@ -1,6 +1,6 @@
 """Envelope data and hourly gains schedules of a building, from one EnergyPlus run, for the "envelope" physics.
 
-One free-floating year of the model (HVAC removed by `bear_fmu.validation.protocols`) in the weather gives:
+One free-floating year of the model (HVAC removed by `bear_fmu.energyplus.protocols`) in the weather gives:
 - from eplusout.eio (Output:Surfaces:List Details, Output:Constructions): every heat-transfer surface with
   its zone, class, net area, azimuth, tilt, construction, boundary condition (outdoors, ground, another
   surface, itself = adiabatic or internal mass), sun exposure and sky view factor; every construction's
@@ -347,7 +347,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
 
 def read_hourly(csv_path: Path, variables: tuple[str, ...], n_hours: int = 8760) -> dict[str, dict[str, np.ndarray]]:
     """Hourly means (the run's zone timesteps averaged per hour) of variables by key, from eplusout.csv."""
-    from bear_fmu.validation.traces import read_output
+    from bear_fmu.energyplus.protocols import read_output
 
     table = read_output(csv_path)
     out: dict[str, dict[str, np.ndarray]] = {v: {} for v in variables}
@@ -447,7 +447,7 @@ def schedules_from_outputs(hourly: dict[str, dict[str, np.ndarray]], zones: tupl
 
 def _run_model(model: dict[str, Any], ground12: list[float], period: str, schedules: list[str]) -> dict[str, Any]:
     """The free-floating run (with internal gains) that yields the reports and schedules."""
-    from bear_fmu.validation.protocols import Period, Protocol, transform
+    from bear_fmu.energyplus.protocols import Period, Protocol, transform
 
     run = transform(model, Protocol("free-float"), Period.parse(period), 3600.0, ground12, list(VARIABLES)).model
     for name in schedules:

@@ -48,6 +48,7 @@ from .occupancy import sensible_heat_in_t
 
 HOUR_S = 3600.0
 KELVIN = 273.15
+SPARSE_FACES = 40_000  # entries of the faces' temperature map above which a sparse product pays
 WIND_FIELDS = ("wind_speed", "wind_direction")  # the weather station's, m/s and deg clockwise from north
 SCHEDULE_FIELDS = ("convective", "radiant", "shortwave", "occupants", "activity", "infiltration")
 NO_LIMIT = 100.0  # degC: EnergyPlus's default temperature limits of ventilation are +-100
@@ -334,9 +335,10 @@ class EnvelopeGains:
         h[:, n:n + 2] = rows @ net.full_b[massless]
         h[:, self.src] = rows @ self.W_full[massless][:, :self.film_columns.start]
         # A face sees the states of its own part of the building only: a few per cent of h is not zero (below
-        # round-off dropped), so the product is sparse.
+        # round-off dropped), so in a large building the product is sparse; in a small one a dense product
+        # costs less than the sparse call.
         h[np.abs(h) < 1e-15 * np.abs(h).max(axis=1, keepdims=True)] = 0.0
-        self._face_rows = sparse.csr_matrix(h)
+        self._face_rows = sparse.csr_matrix(h) if h.size > SPARSE_FACES else h
         self._films_air = films.air[films.air >= 0]
         self._film_area, self._film_nominal, self._film_up = films.area, films.nominal, films.up
         self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance

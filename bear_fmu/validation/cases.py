@@ -10,7 +10,7 @@ import pandas as pd
 
 from bear_fmu.model import BuildingModel, BuildingSpec, ModelSettings
 from bear_fmu.validation.compare import Comparison, compare, fmu_inputs, ideal_control
-from bear_fmu.validation.protocols import ControlSchedule, Period, Protocol
+from bear_fmu.energyplus.protocols import ControlSchedule, Period, Protocol
 from bear_fmu.validation.traces import Trace, TraceRequest, get_trace
 
 PHYSICS = ("paper", "classic")

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bear_fmu.validation.cases import PHYSICS, Case, run_case
-from bear_fmu.validation.protocols import PROTOCOL_LABELS, ControlSchedule, Period, Protocol
+from bear_fmu.energyplus.protocols import PROTOCOL_LABELS, ControlSchedule, Period, Protocol
 
 if TYPE_CHECKING:
     from bear_fmu.validation.sweep import Matrix

@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from bear_fmu.cache import atomic_write_text
 from bear_fmu.validation.cases import PHYSICS, Case, run_case
-from bear_fmu.validation.protocols import Period, Protocol
+from bear_fmu.energyplus.protocols import Period, Protocol
 
 # Columns of the summary, in order (energy columns only for ideal-loads cases).
 SUMMARY_COLUMNS = (

@@ -40,7 +40,7 @@ import pandas as pd
 
 from bear_fmu.cache import atomic_write_text, cache_dir, sha256_file
 from bear_fmu.model import BuildingSpec
-from bear_fmu.validation.protocols import (
+from bear_fmu.energyplus.protocols import (
     CONTROL_OBJECT,
     IDEAL_OBJECT,
     YEAR,
@@ -48,6 +48,7 @@ from bear_fmu.validation.protocols import (
     Protocol,
     ProtocolError,
     _zone_lists,
+    read_output,
     timestep_seconds,
     transform,
 )
@@ -323,25 +324,6 @@ def check_variables(model: dict[str, Any], weather: Path, variables: list[str], 
 
 # ---------------------------------------------------------------------------------------------------------
 # Reading the run
-
-def read_output(csv: Path) -> pd.DataFrame:
-    """EnergyPlus's timestep values (eplusout.csv) as a table with columns (variable, KEY), indexed by the
-    timestep's end in s since 1 January 00:00."""
-    raw = pd.read_csv(csv)
-    stamp = raw.pop("Date/Time").str.extract(r"(\d+)/(\d+)\s+(\d+):(\d+)").astype(int)
-    day = pd.to_datetime(pd.DataFrame({"year": YEAR, "month": stamp[0], "day": stamp[1]}))
-    end = (day - pd.Timestamp(YEAR, 1, 1)).dt.days * 86400.0 + stamp[2] * 3600.0 + stamp[3] * 60.0
-    columns = []
-    for header in raw.columns:
-        # "KEY:Variable Name [unit](TimeStep)"; keys may hold ':', variable names do not.
-        match = re.fullmatch(r"(.*):([^:]+?) \[[^]]*\]\(\w+\)", header)
-        if match is None:
-            raise TraceError(f"{csv.name}: unexpected column {header!r}")
-        columns.append((match.group(2), match.group(1).upper()))
-    raw.columns = pd.MultiIndex.from_tuples(columns)
-    raw.index = end.to_numpy()
-    return raw
-
 
 def zone_multipliers(model: dict[str, Any]) -> dict[str, float]:
     """Each zone's multiplier (upper-case name): its own times that of any ZoneGroup holding it."""

@@ -547,3 +547,26 @@ def transform(model: dict[str, Any], protocol: Protocol, period: Period, step: f
     _set_ground(out, ground12)
     _set_outputs(out, variables)
     return Transformed(out, conditioned, removed, rows)
+
+
+class EnergyPlusOutputError(ValueError):
+    """An EnergyPlus output file this code cannot read; the message names the file and what is wrong."""
+
+
+def read_output(csv: Path) -> pd.DataFrame:
+    """EnergyPlus's timestep values (eplusout.csv) as a table with columns (variable, KEY), indexed by the
+    timestep's end in s since 1 January 00:00."""
+    raw = pd.read_csv(csv)
+    stamp = raw.pop("Date/Time").str.extract(r"(\d+)/(\d+)\s+(\d+):(\d+)").astype(int)
+    day = pd.to_datetime(pd.DataFrame({"year": YEAR, "month": stamp[0], "day": stamp[1]}))
+    end = (day - pd.Timestamp(YEAR, 1, 1)).dt.days * 86400.0 + stamp[2] * 3600.0 + stamp[3] * 60.0
+    columns = []
+    for header in raw.columns:
+        # "KEY:Variable Name [unit](TimeStep)"; keys may hold ':', variable names do not.
+        match = re.fullmatch(r"(.*):([^:]+?) \[[^]]*\]\(\w+\)", header)
+        if match is None:
+            raise EnergyPlusOutputError(f"{csv.name}: unexpected column {header!r}")
+        columns.append((match.group(2), match.group(1).upper()))
+    raw.columns = pd.MultiIndex.from_tuples(columns)
+    raw.index = end.to_numpy()
+    return raw
