@@ -32,7 +32,7 @@ from bear_fmu.validation.compare import (
     swing_ratio,
     temperature_metrics,
 )
-from bear_fmu.validation.protocols import (
+from bear_fmu.energyplus.protocols import (
     IDEAL_OBJECT,
     ControlSchedule,
     Period,

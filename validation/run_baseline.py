@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bear_fmu.validation.protocols import Period
+from bear_fmu.energyplus.protocols import Period
 from bear_fmu.validation.sweep import Matrix, run_matrix
 from bear_fmu.weather import WEATHER_DIR_ENV
 

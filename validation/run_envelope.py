@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bear_fmu.cache import atomic_write_text
-from bear_fmu.validation.protocols import WARMUP_DAYS, Period
+from bear_fmu.energyplus.protocols import WARMUP_DAYS, Period
 from bear_fmu.validation.sweep import Matrix, run_matrix
 from bear_fmu.weather import WEATHER_DIR_ENV
 
