@@ -25,24 +25,26 @@ def zone(name: str, x0: float, z0: float, height: float = 3.0) -> Zone:
 
 
 def two_zone_envelope() -> EnvelopeData:
-    """Zone A on the ground (south wall and window, slab), zone B above it (roof, skylight, internal mass)."""
+    """Zone A on the ground (south wall and window, slab), zone B above it (roof, skylight, internal mass); the
+    south wall, window and roof with TARP's forced convection, B's east wall and skylight with fixed films."""
     return EnvelopeData(
         zones=("A", "B"), volumes=(300.0, 300.0),
         elements=(
             Element("A_wall", "exterior", "A", 30.0, (GYPSUM, INSULATION, CONCRETE), azimuth=180.0, tilt=90.0,
-                    sunlit=True, solar_absorptance=0.7, sky_view=0.5, outside_resistance=0.06),
+                    sunlit=True, solar_absorptance=0.7, sky_view=0.5, outside_resistance=0.06, forced_film=3.2),
             Element("A_floor", "ground", "A", 100.0, ((4.3, 0.0), CONCRETE), position="floor", tilt=180.0),
             Element("A_ceiling", "interzone", "A", 100.0, (CONCRETE, GYPSUM), position="ceiling",
                     other_zone="B", tilt=0.0),
             Element("A_mass", "adiabatic", "A", 80.0, (WOOD,)),
             Element("B_roof", "exterior", "B", 100.0, ((5.0, 0.0), GYPSUM), position="ceiling", tilt=0.0,
-                    sunlit=True, solar_absorptance=0.8, sky_view=1.0),
+                    sunlit=True, solar_absorptance=0.8, sky_view=1.0, forced_film=2.0),
             Element("B_wall", "exterior", "B", 30.0, (GYPSUM, INSULATION, GYPSUM), azimuth=90.0, tilt=90.0,
                     sunlit=True, solar_absorptance=0.6, sky_view=0.5),
             Element("B_mass", "adiabatic", "B", 60.0, (GYPSUM, GYPSUM)),
         ),
         windows=(
-            Window("A_window", "A", 6.0, 2.0, 0.4, 0.3, azimuth=180.0, tilt=90.0, outside_resistance=0.06),
+            Window("A_window", "A", 6.0, 2.0, 0.4, 0.3, azimuth=180.0, tilt=90.0, outside_resistance=0.06,
+                   forced_film=2.2),
             Window("B_skylight", "B", 4.0, 2.8, 0.4, 0.32, azimuth=0.0, tilt=0.0),
         ),
         people_radiant_fraction=(0.3, 0.3),
@@ -65,6 +67,7 @@ def synthetic_schedules(rng: np.random.Generator, zones: tuple[str, ...] = ("A",
         occupants=np.round(pos(5.0)), activity=np.full((HOURS, m), 120.0), infiltration=infiltration,
         sky_deficit=rng.uniform(20.0, 90.0, HOURS),
         ventilation=(Ventilation(zones[-1], np.full(HOURS, 3000.0), min_indoor=24.0),),
+        wind_speed=rng.uniform(0.0, 8.0, HOURS), wind_direction=rng.uniform(0.0, 360.0, HOURS),
     )
 
 

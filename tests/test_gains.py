@@ -19,13 +19,14 @@ ENVELOPE = ModelSettings(physics="envelope")
 
 
 def _flat_schedules(**values: float) -> Schedules:
-    """Constant schedules for zones A and B (zeros unless given), no ventilation."""
+    """Constant schedules for zones A and B (zeros unless given), no ventilation, a 3 m/s south wind."""
     def series(name: str) -> np.ndarray:
         return np.full((HOURS, 2), values.get(name, 0.0))
 
     return Schedules(zones=("A", "B"), **{k: series(k) for k in (
         "convective", "radiant", "shortwave", "occupants", "activity", "infiltration")},
-        sky_deficit=np.full(HOURS, values.get("sky_deficit", 0.0)))
+        sky_deficit=np.full(HOURS, values.get("sky_deficit", 0.0)), wind_speed=np.full(HOURS, 3.0),
+        wind_direction=np.full(HOURS, 180.0))
 
 
 def _model(schedules: Schedules | None = None) -> BuildingModel:
@@ -232,5 +233,16 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     # The zone's faces and air settle together: the heat the faces take is what the air gives up.
     for j in range(2):
         assert heat[inside][zone == j].sum() == pytest.approx(g_air[j] * (t_air0[j] - t_air[j]), rel=1e-9)
+    # Outside: natural convection, the 3 m/s south wind's forced convection (every forced face here meets it)
+    # and the long-wave exchange at the face's own temperature, each against the matrix's fixed film.
+    out = ~inside
+    t_o, t_k, a_k = t_all[films.node[out]], t_all[films.node[out]] + 273.15, 5.0 + 273.15
+    eps = films.emissivity[out] * 5.670374419e-8
+    h = (natural_convection(t_o - 5.0, films.up[out]) + films.forced[out] * np.sqrt(3.0)
+         + eps * (t_k ** 2 + a_k ** 2) * (t_k + a_k) - 4 * eps * 293.15 ** 3)
+    dg = films.area[out] * (h - films.nominal[out])
+    s_o = dg / (1.0 + dg / np.diag(G)[films.node[out]])
+    assert out.sum() == 3  # the south wall, its window and the roof
+    np.testing.assert_allclose(heat[out], s_o * (5.0 - t_o), rtol=1e-9, atol=1e-9)
     # What a face gains its zone's air loses: inside films move heat, they make none.
     np.testing.assert_allclose(gains.W_full[:, gains.film_columns][:, inside].sum(axis=0), 0.0, atol=1e-12)
