@@ -173,6 +173,14 @@ def test_swing_ratio_and_load_cvrmse_known_values() -> None:
     # e - b = -60, -240, -100, -50 W; mean(e) 112.5 W
     assert energy["load_hourly_cvrmse"] == pytest.approx(100 * np.sqrt((60 ** 2 + 240 ** 2 + 100 ** 2 + 50 ** 2) / 3)
                                                          / 112.5)
+    # At 15-minute steps the hourly statistics are of the hourly means; the energy is the steps' sum.
+    quarter = pd.DataFrame({"time": np.arange(8) * 900.0, "Q_heat[Z]": [100.0, 300.0, 0.0, 0.0, 0.0, 0.0, 0.0, 40.0],
+                            "Q_cool[Z]": np.zeros(8)})
+    trace = Trace(quarter, {"multipliers": {"Z": 1.0}, "step_s": 900.0})
+    run = FmuRun(["Z"], np.zeros((9, 1)), np.array([[100.0], [100.0], [0.0], [0.0], [0.0], [0.0], [40.0], [0.0]]))
+    energy, _, _ = energy_comparison(trace, run, np.ones(8, dtype=bool))
+    assert energy["heating_eplus_kWh"] == pytest.approx(440.0 * 900.0 / 3.6e6)
+    assert energy["load_hourly_cvrmse"] == pytest.approx(g14(np.array([100.0, 10.0]), np.array([50.0, 10.0]))[1])
 
 
 def test_band_heat_solves_coupled_zones_exactly() -> None:

@@ -2,7 +2,8 @@
 
 Run as `python validation/run_envelope.py` from the project root (`--jobs N` processes, default 2; `--quick`
 for OfficeSmall in Hot_Dry only). Five buildings x three climates x three protocols (free-float,
-free-float-no-gains, ideal-loads at 20/24 C), one year, the first 7 days left out of every metric, each
+free-float-no-gains, hourly; ideal-loads at 20/24 C, every 15 minutes, its energy statistics hourly), one year,
+the first 7 days left out of every metric, each
 through the FMU (FMPy) under both physics: the validation harness's sweep (`bear_fmu.validation.sweep`),
 with its traces, inputs, ideal controller and metrics (see `bear_fmu.validation.compare`). Like EnergyPlus,
 the FMU first runs the period's first day WARMUP_DAYS times. Under the envelope physics the FMU plays the
@@ -34,6 +35,9 @@ BUILDINGS = ("OfficeSmall", "OfficeMedium", "RetailStandalone", "SchoolPrimary",
 CLIMATES = ("Chicago", "Hot_Dry", "Hot_Humid")
 PROTOCOLS = ("free-float", "free-float-no-gains", "ideal-loads")
 RESULTS = ROOT / "validation" / "results" / "envelope"
+# The ideal-loads cases step at 15 minutes, as EnergyPlus's prototypes run and control (4 zone timesteps an hour):
+# the ideal controller holds each step's end in the band, so the two controls act on the same instants.
+CONTROL_STEP = 900.0
 TARGETS = {  # the issue's targets per protocol: summary column -> (limit, aim); |value| for biases and errors
     "free-float": {"T_rmse": (2.0, 1.0), "T_bias": (1.0, None)},
     "free-float-no-gains": {"T_rmse": (1.5, 0.8)},
@@ -47,7 +51,7 @@ def matrix(quick: bool = False) -> Matrix:
     """The committed matrix (or its quick OfficeSmall-in-Hot_Dry part)."""
     buildings, climates = (("OfficeSmall",), ("Hot_Dry",)) if quick else (BUILDINGS, CLIMATES)
     return Matrix(buildings, climates, PROTOCOLS, Period.parse("01-01:12-31"), physics=("envelope", "classic"),
-                  spinup_days=WARMUP_DAYS)
+                  spinup_days=WARMUP_DAYS, control_step=CONTROL_STEP)
 
 
 def with_errors(table: pd.DataFrame) -> pd.DataFrame:

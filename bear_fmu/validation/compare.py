@@ -13,10 +13,11 @@ before it. EnergyPlus reports step means, the FMU states at step ends: the FMU's
 of its temperatures at t_k and t_k+1 (trapezoid), so both sides are means over the same interval.
 
 Temperature metrics (degC), error = FMU - EnergyPlus: RMSE, MAE, bias (mean error), max |error|, per zone and
-over all zones. Energy (ideal-loads), with E = EnergyPlus and B = BEAR heating or cooling per month or step
-(kWh; the FMU's heat of a multiplied zone, one copy's, times its multiplier): NMBE = sum(E - B) / ((n - p)
-mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) / (n - p)) / mean(E), in % with p = 1, as in ASHRAE Guideline 14 (positive NMBE: BEAR under-predicts); the
-same per step of the total sensible load (heating + cooling). Daily swing ratio per zone: the model's mean
+over all zones. Energy (ideal-loads), with E = EnergyPlus and B = BEAR heating or cooling per month or hour
+(kWh; the FMU's heat of a multiplied zone, one copy's, times its multiplier; a step shorter than an hour is
+averaged per hour): NMBE = sum(E - B) / ((n - p) mean(E)), CV(RMSE) = sqrt(sum((E - B)^2) / (n - p)) / mean(E),
+in % with p = 1, as in ASHRAE Guideline 14 (positive NMBE: BEAR under-predicts); the same per hour of the
+total sensible load (heating + cooling). Daily swing ratio per zone: the model's mean
 within-day standard deviation of the temperature over EnergyPlus's (the zones that float: under ideal loads,
 those without a thermostat). The first `warmup_days` of the period are left out of every metric.
 
@@ -45,6 +46,7 @@ MAX_HEAT_FLOW = 1.0e6  # W per zone: the FMU's static bound of Q_hvac, used as a
 G14_P = 1  # Guideline 14's number of model parameters in its n - p degrees of freedom
 J_PER_KWH = 3.6e6
 DAY_S = 86400.0
+HOUR_S = 3600.0
 SCHEDULED_PHYSICS = ("envelope",)  # physics whose FMU plays the building's own gains and occupants schedules
 TEMPERATURE_METRICS = ("rmse", "mae", "bias", "max_abs")
 SITE_INPUTS = tuple(SITE_COLUMNS)  # the trace's site columns: the FMU's weather and activity inputs, same names
@@ -290,16 +292,19 @@ def energy_comparison(trace: Trace, run: FmuRun, keep: np.ndarray) -> tuple[dict
     month = (pd.Timestamp("2001-01-01") + pd.to_timedelta(hvac["time"], unit="s")).dt.month
     to_kwh = trace.step / J_PER_KWH
     monthly = (hvac.drop(columns="time").groupby(month.to_numpy()).sum() * to_kwh).rename_axis("month")
+    # The hourly statistics are of hourly means, whatever the step (a shorter one is averaged per hour).
+    hourly = hvac.drop(columns="time").groupby((hvac["time"] // HOUR_S).to_numpy()).mean()
     energy: dict[str, Any] = {}
     for mode in ("heating", "cooling"):
-        e, b = hvac[f"{mode}_eplus"].to_numpy(), hvac[f"{mode}_bear"].to_numpy()
-        energy[f"{mode}_eplus_kWh"] = float(e.sum() * to_kwh)
-        energy[f"{mode}_bear_kWh"] = float(b.sum() * to_kwh)
+        energy[f"{mode}_eplus_kWh"] = float(hvac[f"{mode}_eplus"].sum() * to_kwh)
+        energy[f"{mode}_bear_kWh"] = float(hvac[f"{mode}_bear"].sum() * to_kwh)
         energy[f"{mode}_monthly_nmbe"], energy[f"{mode}_monthly_cvrmse"] = g14(
             monthly[f"{mode}_eplus"].to_numpy(), monthly[f"{mode}_bear"].to_numpy())
-        energy[f"{mode}_hourly_nmbe"], energy[f"{mode}_hourly_cvrmse"] = g14(e, b)
+        energy[f"{mode}_hourly_nmbe"], energy[f"{mode}_hourly_cvrmse"] = g14(
+            hourly[f"{mode}_eplus"].to_numpy(), hourly[f"{mode}_bear"].to_numpy())
     energy["load_hourly_nmbe"], energy["load_hourly_cvrmse"] = g14(
-        (hvac["heating_eplus"] + hvac["cooling_eplus"]).to_numpy(), (hvac["heating_bear"] + hvac["cooling_bear"]).to_numpy())
+        (hourly["heating_eplus"] + hourly["cooling_eplus"]).to_numpy(),
+        (hourly["heating_bear"] + hourly["cooling_bear"]).to_numpy())
     return energy, monthly.reset_index(), hvac
 
 

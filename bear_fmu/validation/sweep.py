@@ -58,12 +58,21 @@ class Matrix:
     heating: float = 20.0
     cooling: float = 24.0
     spinup_days: int = 0
+    control_step: float | None = None  # s: the step of the protocols with HVAC (None: `step`)
+
+    def step_of(self, protocol: Protocol) -> float:
+        """The step of a protocol's cases (s)."""
+        controlled = protocol.name != "free-float"
+        return self.control_step if controlled and self.control_step is not None else self.step
 
     def cases(self) -> list[Case]:
         """The cases, buildings outermost."""
-        return [Case(b, w, Protocol.from_label(p, self.heating, self.cooling), self.period, self.step,
-                     self.physics, self.warmup_days, self.spinup_days)
-                for b, w, p in itertools.product(self.buildings, self.climates, self.protocols)]
+        cases = []
+        for b, w, p in itertools.product(self.buildings, self.climates, self.protocols):
+            protocol = Protocol.from_label(p, self.heating, self.cooling)
+            cases.append(Case(b, w, protocol, self.period, self.step_of(protocol), self.physics, self.warmup_days,
+                              self.spinup_days))
+        return cases
 
 
 def _run_one(case: Case, reports: Path | None, figures: bool, cache: bool) -> list[dict[str, Any]]:
@@ -115,11 +124,13 @@ def _cell(value: Any, digits: int) -> str:
 def summary_markdown(table: pd.DataFrame, matrix: Matrix, command: str = "") -> str:
     """The summary as Markdown: a temperature table and an energy table."""
     lines = ["# BEAR FMU against EnergyPlus: summary", "",
-             (f"Period {matrix.period}, step {matrix.step:g} s, first {matrix.warmup_days:g} days left out of the "
+             (f"Period {matrix.period}, step {matrix.step:g} s"
+              + ("" if matrix.control_step is None else f" ({matrix.control_step:g} s under HVAC control)")
+              + f", first {matrix.warmup_days:g} days left out of the "
              f"metrics; ideal loads at {matrix.heating:g} / {matrix.cooling:g} C. Temperatures in degC, "
              "error = FMU - EnergyPlus, over all zones and steps. Energy in MWh (zone multipliers applied); "
              "NMBE and CV(RMSE) in %, ASHRAE Guideline 14 style (EnergyPlus as the measurement, p = 1; "
-             "positive NMBE: BEAR under-predicts); load: heating + cooling per step."), ""]
+             "positive NMBE: BEAR under-predicts); load: heating + cooling per hour."), ""]
     if matrix.spinup_days:
         lines += [(f"Spin-up: the FMU first runs the period's first day's inputs {matrix.spinup_days} times, as "
                    "EnergyPlus's warm-up does (its clock, and so the envelope's schedules, running through the days "
