@@ -10,7 +10,7 @@ import pytest
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.energyplus.envelope import forced_convection
 from bear_fmu.model.envelope import H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, windward_factor
-from bear_fmu.model.gains import Schedules
+from bear_fmu.model.gains import Schedules, Ventilation
 from bear_fmu.model.grid import grid_building
 from bear_fmu.model.occupancy import sensible_heat
 from envelope_cases import HOURS, two_zone_envelope, two_zone_spec
@@ -246,3 +246,23 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     np.testing.assert_allclose(heat[out], s_o * (5.0 - t_o), rtol=1e-9, atol=1e-9)
     # What a face gains its zone's air loses: inside films move heat, they make none.
     np.testing.assert_allclose(gains.W_full[:, gains.film_columns][:, inside].sum(axis=0), 0.0, atol=1e-12)
+
+
+def test_an_opening_adds_its_stack_effect_to_its_wind_flow():
+    """EnergyPlus's WindandStackOpenArea: G = sqrt(G_w^2 + (C_D stack sqrt(|dT| / T_zone))^2), C_D = 0.40 +
+    0.0045 |dT| when autocalculated; nothing outside the temperature limits."""
+    opening = Ventilation("B", np.full(HOURS, 50.0), max_indoor=40.0, stack=np.full(HOURS, 300.0))
+    model = _model(dataclasses.replace(_flat_schedules(), ventilation=(opening,)))
+    x = np.full(model.n_states, 20.0)
+    x[1] = 30.0  # zone B 20 K above the outdoor air
+    with_flow = model.node_heat(0.0, x, 10.0, 20.0, 0.0, 0.0, 0.0, people=False)
+    closed = dataclasses.replace(opening, max_indoor=25.0)  # B is too warm for it to open
+    model_closed = _model(dataclasses.replace(_flat_schedules(), ventilation=(closed,)))
+    without = model_closed.node_heat(0.0, x, 10.0, 20.0, 0.0, 0.0, 0.0, people=False)
+    g = np.hypot(50.0, (0.40 + 0.0045 * 20.0) * 300.0 * np.sqrt(20.0 / 303.15))
+    gains = model_closed.gains  # closed, it adds no airflow heat: its balance is the air node's before the flow
+    z = gains.step_vector(x, 10.0, 20.0, 0.0)
+    gains.fill(z, 0.0, 0.0, 0.0, people=False)
+    t0 = (z @ gains._H_T)[1]
+    g_air = gains.g_air[1]
+    assert with_flow[1] - without[1] == pytest.approx(g * g_air / (g_air + g) * (10.0 - t0), rel=1e-9)

@@ -54,7 +54,7 @@ from bear_fmu.model.envelope import (
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
 from bear_fmu.model.settings import AUTO, ModelSettings
 
-TRANSFORM_VERSION = 9  # bump when what an entry holds changes: part of the cache key
+TRANSFORM_VERSION = 10  # bump when what an entry holds changes: part of the cache key
 CACHE_NAMESPACE = "envelope"
 SITE_KEY = "site"
 
@@ -78,6 +78,8 @@ VARIABLES = (
 SCHEDULE_VALUE = "Schedule Value"
 R_DRY_AIR = 287.05  # J/(kg K)
 _VENTILATION = "ZoneVentilation:DesignFlowRate"
+_OPENING = "ZoneVentilation:WindandStackOpenArea"
+GRAVITY = 9.81  # m/s2
 # ZoneVentilation temperature limits (epJSON field -> Ventilation field); EnergyPlus's defaults are +-100 C.
 _VENTILATION_LIMITS = {"minimum_indoor_temperature": "min_indoor", "maximum_indoor_temperature": "max_indoor",
                        "minimum_outdoor_temperature": "min_outdoor", "maximum_outdoor_temperature": "max_outdoor",
@@ -376,7 +378,10 @@ def _zone_names(model: dict[str, Any], target: str) -> list[str]:
 def ventilation_objects(model: dict[str, Any], zone_floor: dict[str, float], zone_volume: dict[str, float]
                         ) -> list[dict[str, Any]]:
     """The model's ZoneVentilation:DesignFlowRate objects, one entry per zone: design flow (m3/s), schedule,
-    the coefficients of 1, |dT|, wind and wind^2, and the temperature limits (degC)."""
+    the coefficients of 1, |dT|, wind and wind^2, and the temperature limits (degC); and its
+    ZoneVentilation:WindandStackOpenArea openings: area (m2), its fraction's schedule, effective angle (deg),
+    height difference (m), effectiveness and discharge coefficient (None: autocalculated), maximum wind (m/s),
+    the temperature limits."""
     out = []
     for name, obj in model.get(_VENTILATION, {}).items():
         if any(k.endswith("_schedule_name") and k != "schedule_name" for k in obj):
@@ -398,23 +403,56 @@ def ventilation_objects(model: dict[str, Any], zone_floor: dict[str, float], zon
                         "constant": float(obj.get("constant_term_coefficient", 1.0)),
                         "wind": float(obj.get("velocity_term_coefficient", 0.0)),
                         "wind2": float(obj.get("velocity_squared_term_coefficient", 0.0)),
-                        **{field: float(obj.get(key, -NO_LIMIT if field in ("min_indoor", "min_outdoor", "delta")
-                                                else NO_LIMIT)) for key, field in _VENTILATION_LIMITS.items()}})
+                        **_limits(obj)})
+    for name, obj in model.get(_OPENING, {}).items():
+        if any(k.endswith("_schedule_name") and k != "opening_area_fraction_schedule_name" for k in obj):
+            raise EnvelopeExtractionError(f"{_OPENING} {name}: scheduled temperature limits are not supported")
+        fixed = {key: (None if str(obj.get(key, "Autocalculate")).lower() == "autocalculate" else float(obj[key]))
+                 for key in ("opening_effectiveness", "discharge_coefficient_for_opening")}
+        out.append({"zone": _zone_names(model, obj["zone_or_space_name"])[0], "opening": float(obj["opening_area"]),
+                    "schedule": obj["opening_area_fraction_schedule_name"].upper(),
+                    "angle": float(obj.get("effective_angle", 0.0)), "height": float(obj.get("height_difference", 0.0)),
+                    "effectiveness": fixed["opening_effectiveness"],
+                    "discharge": fixed["discharge_coefficient_for_opening"],
+                    "max_wind": float(obj.get("maximum_wind_speed", 40.0)), **_limits(obj)})
     return out
 
 
-def _ventilation(objects: list[dict[str, Any]], hourly: dict[str, dict[str, np.ndarray]]) -> tuple[Ventilation, ...]:
+def _limits(obj: dict[str, Any]) -> dict[str, float]:
+    """A ventilation object's temperature limits (degC), EnergyPlus's +-100 where not given."""
+    return {field: float(obj.get(key, -NO_LIMIT if field in ("min_indoor", "min_outdoor", "delta") else NO_LIMIT))
+            for key, field in _VENTILATION_LIMITS.items()}
+
+
+def _ventilation(objects: list[dict[str, Any]], hourly: dict[str, dict[str, np.ndarray]],
+                 wind_direction: np.ndarray | None) -> tuple[Ventilation, ...]:
     """Ventilation flows as conductances (W/K) when running: c_air rho_out V (schedule) (A + C v + D v^2), v the
-    wind at the zone's height (what EnergyPlus takes for ventilation), rho_out the outdoor air density."""
+    wind at the zone's height (what EnergyPlus takes for ventilation), rho_out the outdoor air density. An
+    opening: its wind part c_air rho_out C_w A F v (C_w = 0.55 - 0.25 |angle - wind direction| / 180 when
+    autocalculated) and its stack factor c_air rho_out A F sqrt(2 g dH / 2), dH / 2 the neutral plane's height
+    (EnergyPlus's WindandStackOpenArea),
+    none above its maximum wind speed."""
     rho = _site(hourly, "Site Outdoor Air Barometric Pressure") / (
         R_DRY_AIR * (_site(hourly, "Site Outdoor Air Drybulb Temperature") + 273.15))
     out = []
     for o in objects:
         wind = hourly["Zone Outdoor Air Wind Speed"][o["zone"]]
         schedule = hourly[SCHEDULE_VALUE][o["schedule"]]
-        flow = o["flow"] * schedule * (o["constant"] + o["wind"] * wind + o["wind2"] * wind ** 2)
-        out.append(Ventilation(zone=o["zone"], conductance=C_AIR * rho * flow,
-                               **{k: o[k] for k in _VENTILATION_LIMITS.values()}))
+        limits = {k: o[k] for k in _VENTILATION_LIMITS.values()}
+        if "opening" not in o:
+            flow = o["flow"] * schedule * (o["constant"] + o["wind"] * wind + o["wind2"] * wind ** 2)
+            out.append(Ventilation(zone=o["zone"], conductance=C_AIR * rho * flow, **limits))
+            continue
+        c_w = o["effectiveness"]
+        if c_w is None:
+            if wind_direction is None:
+                raise EnvelopeExtractionError(f"{_OPENING} in {o['zone']}: its effectiveness needs the wind direction")
+            off = np.abs((np.asarray(wind_direction) - o["angle"] + 180.0) % 360.0 - 180.0)
+            c_w = 0.55 - 0.25 * off / 180.0
+        open_area = o["opening"] * schedule * (wind <= o["max_wind"])
+        out.append(Ventilation(zone=o["zone"], conductance=C_AIR * rho * c_w * open_area * wind,
+                               stack=C_AIR * rho * open_area * math.sqrt(GRAVITY * o["height"]),
+                               discharge=o["discharge"], **limits))
     return tuple(out)
 
 
@@ -441,7 +479,7 @@ def schedules_from_outputs(hourly: dict[str, dict[str, np.ndarray]], zones: tupl
     deficit = SIGMA * ((_site(hourly, "Site Outdoor Air Drybulb Temperature") + 273.15) ** 4
                        - (_site(hourly, "Site Sky Temperature") + 273.15) ** 4)
     speed, direction = (None, None) if wind is None else (np.asarray(w[:n_hours], dtype=float) for w in wind)
-    return Schedules(zones=zones, sky_deficit=deficit, ventilation=_ventilation(ventilation, hourly),
+    return Schedules(zones=zones, sky_deficit=deficit, ventilation=_ventilation(ventilation, hourly, direction),
                      wind_speed=speed, wind_direction=direction, **{k: np.column_stack(v) for k, v in cols.items()})
 
 

@@ -7,7 +7,8 @@ Per zone i and step (schedules are hourly means, held over their hour):
 - occupants: n people of activity m (W/person) give n clip(q_p(m, T_i), 0, m), q_p EnergyPlus's sensible
   polynomial at the zone air temperature, a fraction f_r radiant, the rest convective;
 - airflows from outdoors: the hour's infiltration conductance g(t) (W/K), plus that of each ventilation
-  object whose temperature limits the zone and outdoor air meet at the step's start, differs from the
+  object whose temperature limits the zone and outdoor air meet at the step's start (an opening's with its
+  stack effect at the step's start temperatures, see Ventilation), differs from the
   yearly mean infiltration g_mean in the state matrix by dg. The air node settles within minutes, so it is
   taken as quasi-steady: with G_a its total conductance in the model and T_0 the temperature the model's
   balance of the air node gives from the other states, the boundaries and the heat reaching it,
@@ -60,6 +61,10 @@ class Ventilation:
 
     conductance (n_h,): c_air times the hour's mass flow when running, W/K. It runs while
     min_indoor <= T_zone <= max_indoor, min_outdoor <= T_out <= max_outdoor and T_zone - T_out >= delta (degC).
+    An opening (ZoneVentilation:WindandStackOpenArea) adds the stack effect: stack (n_h,) = c_air rho A F
+    sqrt(g dH) in W/K per sqrt(K/K), the hour's conductance then sqrt(G_w^2 + (C_D stack sqrt(|dT| / T_zone))^2)
+    with G_w = conductance (the wind's part), dT = T_zone - T_out, T_zone in K and C_D = `discharge`, or
+    EnergyPlus's 0.40 + 0.0045 |dT| when None.
     """
 
     zone: str
@@ -69,16 +74,20 @@ class Ventilation:
     min_outdoor: float = -NO_LIMIT
     max_outdoor: float = NO_LIMIT
     delta: float = -NO_LIMIT
+    stack: np.ndarray | None = None
+    discharge: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-compatible dict."""
         return {**{k: getattr(self, k) for k in ("zone", "min_indoor", "max_indoor", "min_outdoor", "max_outdoor",
-                                                  "delta")}, "conductance": encode_array(self.conductance)}
+                                                  "delta", "discharge")}, "conductance": encode_array(self.conductance),
+                **({} if self.stack is None else {"stack": encode_array(self.stack)})}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "Ventilation":
         """A ventilation object from `to_dict` output."""
-        return cls(**{**data, "conductance": decode_array(data["conductance"])})
+        return cls(**{**data, "conductance": decode_array(data["conductance"]),
+                      **({"stack": decode_array(data["stack"])} if "stack" in data else {})})
 
     def running(self, t_zone: float | np.ndarray, t_out: float | np.ndarray) -> bool | np.ndarray:
         """Whether the flow runs at these temperatures (degC; arrays give one answer per element)."""
@@ -300,6 +309,10 @@ class EnvelopeGains:
             self._vent_zone = np.array([index[v.zone.casefold()] for v in vents], dtype=int)
             self._vent_limits = [np.array([getattr(v, k) for v in vents]) for k in LIMITS]
             self._vent_g = np.stack([v.conductance for v in vents], axis=1) if vents else None
+            stacks = [v.stack for v in vents if v.stack is not None]
+            self._vent_stack = None if not stacks else np.stack(
+                [np.zeros(schedules.n_hours) if v.stack is None else v.stack for v in vents], axis=1)
+            self._vent_discharge = np.array([np.nan if v.discharge is None else v.discharge for v in vents])
             self._vent_map = np.zeros((len(vents), m))
             self._vent_map[np.arange(len(vents)), self._vent_zone] = 1.0
         if solar is not None:
@@ -443,8 +456,14 @@ class EnvelopeGains:
         z[..., self._sky_at] = self._sky[k]
         self._film_heat(z, k)
         if self._vents:
-            runs = _runs(t_air[..., self._vent_zone], _column(t_out), *self._vent_limits)
-            dg = self._dg[k] + (runs * self._vent_g[k]) @ self._vent_map
+            t_vent = t_air[..., self._vent_zone]
+            runs = _runs(t_vent, _column(t_out), *self._vent_limits)
+            g = self._vent_g[k]
+            if self._vent_stack is not None:  # openings: the stack effect at the step's temperatures
+                dt = np.abs(t_vent - _column(t_out))
+                c_d = np.where(np.isnan(self._vent_discharge), 0.40 + 0.0045 * dt, self._vent_discharge)
+                g = np.hypot(g, c_d * self._vent_stack[k] * np.sqrt(dt / (t_vent + KELVIN)))
+            dg = self._dg[k] + (runs * g) @ self._vent_map
             share = dg * self.g_air / (self.g_air + dg)
         else:
             share = self._airflow_share[k]
