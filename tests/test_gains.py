@@ -211,7 +211,7 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     rng = np.random.default_rng(3)
     x = rng.uniform(10.0, 30.0, model.n_states)
     src, _ = gains.sources(0.0, x, 5.0, 10.0, 0.0, 0.0, 0.0, people=False)
-    heat = src[gains.film_columns]
+    heat, radiant = src[gains.film_columns][:len(films.node)], src[gains.film_columns][len(films.node):]
     # Independent: the massless nodes' temperatures from the full network with no film correction.
     massless = net.full_capacity == 0
     q = gains.W_full @ np.where(np.arange(src.size) >= gains.film_columns.start, 0.0, src)
@@ -245,7 +245,21 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     assert out.sum() == 3  # the south wall, its window and the roof
     np.testing.assert_allclose(heat[out], s_o * (5.0 - t_o), rtol=1e-9, atol=1e-9)
     # What a face gains its zone's air loses: inside films move heat, they make none.
-    np.testing.assert_allclose(gains.W_full[:, gains.film_columns][:, inside].sum(axis=0), 0.0, atol=1e-12)
+    columns = gains.W_full[:, gains.film_columns]
+    np.testing.assert_allclose(columns[:, :len(films.node)][:, inside].sum(axis=0), 0.0, atol=1e-12)
+    # Inside long-wave: eps sigma (T_f^2 + T_*^2)(T_f + T_*) against 4 eps sigma (293.15 K)^3, each face with its
+    # zone's radiant star, the star settling among its faces; what the faces take the star gives.
+    links = model.envelope.radiant
+    t_f, t_s0 = t_all[links.face], t_all[links.star]
+    f_k, s_k = t_f + 273.15, t_s0 + 273.15
+    eps = 5.670374419e-8 * links.emissivity
+    dg = links.area * (eps * (f_k ** 2 + s_k ** 2) * (f_k + s_k) - 4 * eps * 293.15 ** 3)
+    s_r = dg / (1.0 + dg / np.diag(G)[links.face])
+    g_star = np.diag(G)[links.star]
+    star = np.array([(g_star[links.zone == j][0] * t_s0[links.zone == j][0] + (s_r * t_f)[links.zone == j].sum())
+                     / (g_star[links.zone == j][0] + s_r[links.zone == j].sum()) for j in range(2)])
+    np.testing.assert_allclose(radiant, s_r * (star[links.zone] - t_f), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(columns[:, len(films.node):].sum(axis=0), 0.0, atol=1e-12)
 
 
 def test_an_opening_adds_its_stack_effect_to_its_wind_flow():

@@ -13,7 +13,8 @@ SI units, temperatures in degC. Per zone i:
   + q_s, with h_r = 4 eps sigma T^3 (20 C) and the zone's radiant star node (massless) joining all its faces:
   0 = sum_s h_r,s A_s (T_s - T_star). In the state matrix h_c is TARP's natural convection at 1 K (H_CONV_*;
   horizontal faces by the element's heat-flow direction, `heat_flow_direction`); each step then moves it to
-  TARP's at the face's own temperature difference (`natural_convection`, gains.py). q_s: the radiant gains
+  TARP's at the face's own temperature difference (`natural_convection`, gains.py), and h_r to
+  eps sigma (T_s^2 + T_star^2)(T_s + T_star) at the step's temperatures (`RadiantMaps`). q_s: the radiant gains
   (by area x emissivity), the short-wave ones and the transmitted diffuse solar (by area x solar
   absorptance), the transmitted beam (on the floors), see gains.py;
 - exterior elements: an outside face o (massless): 0 = (T_out - T_o) A / R_se + (T_1 - T_o) A / R_0
@@ -512,6 +513,19 @@ class FilmMaps:
 
 
 @dataclass(frozen=True)
+class RadiantMaps:
+    """The inside long-wave links, face -- zone's radiant star node, whose coefficient follows the temperatures:
+    per link the face's node, the star's node, the zone, the area (m2) and the face's emissivity. In the state
+    matrix 4 eps sigma T^3 at 20 C; each step eps sigma (T_f^2 + T_*^2)(T_f + T_*) (gains.py)."""
+
+    face: np.ndarray
+    star: np.ndarray
+    zone: np.ndarray
+    area: np.ndarray
+    emissivity: np.ndarray
+
+
+@dataclass(frozen=True)
 class EnvelopeModel:
     """The envelope physics of one building: state space, reduced network and the gain/solar maps.
 
@@ -529,6 +543,7 @@ class EnvelopeModel:
     people_radiant_fraction: np.ndarray
     network: RCNetwork
     films: FilmMaps
+    radiant: RadiantMaps
 
 
 def _attach(net: _Net, e: Element, prev: int | None, prev_is_boundary: bool, node: int, r: float, where: str) -> None:
@@ -544,12 +559,12 @@ def _attach(net: _Net, e: Element, prev: int | None, prev_is_boundary: bool, nod
 
 
 def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int], star: list[int],
-                  faces: list[tuple]) -> tuple[list[tuple[Element, int, int | None]],
-                                               dict[int, list[tuple[int, float, float]]]]:
+                  faces: list[tuple], links: list[tuple]) -> tuple[list[tuple[Element, int, int | None]],
+                                                                   dict[int, list[tuple[int, float, float]]]]:
     """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces.
 
     Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, is floor) tuples.
-    faces: gets a `FilmMaps` row (node, air, area, nominal, up, forced, azimuth) per inside face.
+    faces: gets a `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside face.
     """
     zone_of = _zone_lookup(data, order)
     placed: list[tuple[Element, int, int | None]] = []
@@ -561,6 +576,7 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
         h_c, h_r = inside_film(e.position, e.emissivity_in, heat_flow_direction(e.kind, e.position))
         net.link(node, air[zone], h_c * e.area)
         net.link(node, star[zone], h_r * e.area)
+        links.append((node, star[zone], zone, e.area, e.emissivity_in))
         surfaces[zone].append((node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
                                e.position == "floor"))
         faces.append((node, zone, e.area, h_c, up, 0.0, 0.0, 0.0))
@@ -687,7 +703,8 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     air = [net.node(f"air[{z}]", c) for z, c in zip(order, air_c)]
     star = [net.node(f"star[{z}]") for z in order]
     faces: list[tuple] = []
-    placed, surfaces = _add_elements(net, data, order, air, star, faces)
+    links: list[tuple] = []
+    placed, surfaces = _add_elements(net, data, order, air, star, faces, links)
     window_nodes: list[tuple[Window, int, int]] = []
     for k, w in enumerate(merge_windows(data.windows)):
         zone = zone_of[w.zone.casefold()]
@@ -703,6 +720,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         net.link(outside, node, w.area / w.glass_resistance)
         net.link(node, air[zone], h_c * w.area)
         net.link(node, star[zone], h_r * w.area)
+        links.append((node, star[zone], zone, w.area, w.emissivity))
         surfaces[zone].append((node, w.area * w.emissivity, w.area * (1.0 - w.transmittance), False))
         window_nodes.append((w, node, outside))
     g_inf = np.zeros(m)
@@ -771,7 +789,9 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         infiltration_mean=g_inf, opaque_groups=tuple(og), window_groups=tuple(wg),
         people_radiant_fraction=prf, network=_summary_network(data, zones, air_c, g_inf, zone_of),
         films=FilmMaps(*(np.array([f[i] for f in inside_first], dtype=int if i < 2 else float).reshape(-1)
-                         for i in range(8))))
+                         for i in range(8))),
+        radiant=RadiantMaps(*(np.array([link[i] for link in links], dtype=int if i < 3 else float).reshape(-1)
+                              for i in range(5))))
 
 
 def _summary_network(data: EnvelopeData, zones: tuple, air_c: np.ndarray, g_inf: np.ndarray,

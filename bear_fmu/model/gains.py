@@ -30,7 +30,9 @@ Per zone i and step (schedules are hourly means, held over their hour):
   temperature T_f the network gives it (own conductance G_f), takes s (T_other - T_f) with
   s = dg / (1 + dg / G_f); outside T_other = T_out; inside, the zone's faces and its air (G_a) settle
   together, T_a = (G_a T_a0 + sum s T_f) / (G_a + sum s), the air losing what the faces take, which keeps the
-  fast air node stable however many faces change at once. The films do not see the step's own air heat, so
+  fast air node stable however many faces change at once; the inside long-wave links (face -- radiant star)
+  likewise, eps sigma (T_f^2 + T_*^2)(T_f + T_*) at the step's temperatures less the matrix's value at 20 C,
+  a zone's faces and star settling together. The films do not see the step's own air heat, so
   the node heat stays affine in it (the ideal controller and MPC rely on that).
 All of it is one heat map (n_states x the step vector's tail) times a vector assembled per step.
 """
@@ -49,6 +51,7 @@ from .occupancy import sensible_heat_in_t
 
 HOUR_S = 3600.0
 KELVIN = 273.15
+RADIANT_RANGE = (-30.0, 150.0)  # degC: the inside faces' temperatures the long-wave coefficient follows
 SPARSE_FACES = 40_000  # entries of the faces' temperature map above which a sparse product pays
 WIND_FIELDS = ("wind_speed", "wind_direction")  # the weather station's, m/s and deg clockwise from north
 SCHEDULE_FIELDS = ("convective", "radiant", "shortwave", "occupants", "activity", "infiltration")
@@ -247,15 +250,19 @@ class EnvelopeGains:
         self.solar = solar
         og, wg = len(model.opaque_groups), len(model.window_groups)
         s = model.solar
-        films = model.films
-        n_f = len(films.node)
+        films, links = model.films, model.radiant
+        n_c, n_r = len(films.node), len(links.face)
+        n_f = n_c + n_r
         n_all = len(model.net.full_capacity)
-        # A film's heat enters its face and, inside, leaves the zone's air node: one column each.
+        # A film's heat enters its face and, inside, leaves the zone's air node; a long-wave link's leaves the
+        # zone's radiant star: one column each, the convective films first.
         film_map = np.zeros((n_all, n_f))
-        film_map[films.node, np.arange(n_f)] = 1.0
+        film_map[films.node, np.arange(n_c)] = 1.0
         inside = films.air >= 0
         air_nodes = [model.net.node_index[f"air[{zone_names[i]}]"] for i in films.air[inside]]
         film_map[air_nodes, np.flatnonzero(inside)] = -1.0
+        film_map[links.face, n_c + np.arange(n_r)] = 1.0
+        film_map[links.star, n_c + np.arange(n_r)] = -1.0
         # Source layout: [convective M | radiant M | short-wave M | opaque og | window beam wg | window diffuse wg |
         # sky deficit (W/m2)], then the film heat; W_full (full network nodes) and `sources` take them in that order.
         base = np.hstack([model.zones.convective, model.zones.radiant, model.zones.shortwave, s.opaque,
@@ -264,7 +271,8 @@ class EnvelopeGains:
         n_b = base.shape[1]
         self.src = slice(n + 4, n + 4 + n_b)  # in z
         self.air = slice(n + 4 + n_b, n + 4 + n_b + m)
-        self._film = slice(n + 4 + n_b + m, n + 4 + n_b + m + n_f)
+        self._film = slice(n + 4 + n_b + m, n + 4 + n_b + m + n_c)
+        self._radiant = slice(n + 4 + n_b + m + n_c, n + 4 + n_b + m + n_f)
         self.size = n + 4 + n_b + m + n_f
         self.film_columns = slice(n_b, n_b + n_f)  # of the `sources` vector
         w = model.net.inject @ self.W_full  # per state
@@ -332,18 +340,21 @@ class EnvelopeGains:
                               and self._solar_hours == self._n_hours)
 
     def _init_films(self, model: EnvelopeModel, films: FilmMaps) -> None:
-        """The faces' temperatures from z (massless nodes, Kron), and what their film correction needs."""
+        """The faces' and radiant stars' temperatures from z (massless nodes, Kron), and what the films' and
+        long-wave links' corrections need."""
         net, n = model.net, self.n
+        links = model.radiant
         massless = net.full_capacity == 0
         states = ~massless
         where = np.full(len(massless), -1)
         where[massless] = np.arange(int(massless.sum()))
-        pick = np.eye(int(massless.sum()))[:, where[films.node]]
+        stars = np.unique(links.star)  # one per zone, in zone order (they were made so)
+        pick = np.eye(int(massless.sum()))[:, where[np.concatenate([films.node, stars])]]
         rows = np.linalg.solve(net.full_G[np.ix_(massless, massless)], pick).T  # G_mm symmetric
         # T_face = rows (B_m T_b + q_m - G_ms x): q_m the sources' heat at the massless nodes (not the films'),
         # from z's part up to the sources.
         self._prefix = self.src.stop
-        h = np.zeros((len(films.node), self._prefix))
+        h = np.zeros((pick.shape[1], self._prefix))
         h[:, :n] = -rows @ net.full_G[np.ix_(massless, states)]
         h[:, n:n + 2] = rows @ net.full_b[massless]
         h[:, self.src] = rows @ self.W_full[massless][:, :self.film_columns.start]
@@ -357,7 +368,15 @@ class EnvelopeGains:
         self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance
         self._walton = walton(films.up)
         n_in = int(np.count_nonzero(films.air >= 0))  # FilmMaps holds the inside faces first
+        # Long-wave links: one per inside face, in FilmMaps's order; their zones' stars follow the faces among
+        # the temperatures above.
+        if not (np.array_equal(links.face, films.node[:n_in]) and np.array_equal(links.zone, films.air[:n_in])):
+            raise ValueError("the long-wave links must be the inside faces, in their order")
+        self._link_area, self._link_eps = links.area, SIGMA * links.emissivity
+        self._link_hr = 4.0 * self._link_eps * T_MEAN_K ** 3
+        self._star_g = np.diag(net.full_G)[stars]
         self._inside, self._outside = slice(0, n_in), slice(n_in, len(films.node))
+        self._n_films = len(films.node)
         self._film_zone = np.zeros((n_in, self.m))  # inside face -> its zone
         self._film_zone[np.arange(n_in), films.air[:n_in]] = 1.0
         self._forced = None
@@ -383,7 +402,9 @@ class EnvelopeGains:
         takes s (T_a - T_f) from the air, which loses as much. The films depend on the state and the weather,
         not on the step's own air heat (HVAC): the node heat stays affine in it, as controllers take it.
         """
-        t_face = (self._face_rows @ z[..., :self._prefix].T).T
+        t_nodes = (self._face_rows @ z[..., :self._prefix].T).T
+        self._radiant_heat(z, t_nodes)
+        t_face = t_nodes[..., :self._n_films]
         o, i = self._outside, self._inside
         t_out = _column(z[..., self.n])
         t_air0 = z[..., :self.m]  # the air at the step's start: the films do not see this step's own air heat
@@ -404,6 +425,22 @@ class EnvelopeGains:
             t_air = (self.g_air * t_air0 + (s_in * t_face[..., i]) @ self._film_zone) / (self.g_air + total)
             t_across[..., i] = t_air[..., self._films_air]
         z[..., self._film] = s * (t_across - t_face)
+
+    def _radiant_heat(self, z: np.ndarray, t_nodes: np.ndarray) -> None:
+        """Write each inside long-wave link's correction into z (W into its face, out of the zone's star): eps sigma
+        (T_f^2 + T_*^2)(T_f + T_*) at the face's and star's temperatures less the matrix's 4 eps sigma T^3 at
+        20 C, quasi-steady as the inside films (a zone's faces and star settle together)."""
+        i = self._inside
+        t_f = t_nodes[..., i]
+        star0 = t_nodes[..., self._n_films:]
+        # Beyond a building's range (a controller's extreme commands can drive the model there) the coefficient
+        # is held at the range's bound: the correction then stays well inside the coupling the matrix holds.
+        f_k = np.clip(t_f, *RADIANT_RANGE) + KELVIN
+        s_k = np.clip(star0[..., self._films_air], *RADIANT_RANGE) + KELVIN
+        dg = self._link_area * (self._link_eps * (f_k * f_k + s_k * s_k) * (f_k + s_k) - self._link_hr)
+        s = dg / (1.0 + dg / self._film_g[i])
+        star = (self._star_g * star0 + (s * t_f) @ self._film_zone) / (self._star_g + s @ self._film_zone)
+        z[..., self._radiant] = s * (star[..., self._films_air] - t_f)
 
     def step_vector(self, x: np.ndarray, t_out: float | np.ndarray, t_ground: float | np.ndarray,
                     ghi: float | np.ndarray) -> np.ndarray:
@@ -503,7 +540,7 @@ class EnvelopeGains:
         in __init__). Batched: x (N, n), t and the weather scalars or (N,), q_air (N, zones) give (N, ...)."""
         z = self.step_vector(x, t_out, t_ground, ghi)
         self.fill(z, t, dni, dhi, q_air, internal_gains, people)
-        return np.concatenate([z[..., self.src], z[..., self._film]], axis=-1), z[..., self.air]
+        return np.concatenate([z[..., self.src], z[..., self._film.start:self._radiant.stop]], axis=-1), z[..., self.air]
 
     def node_heat(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float,
                   dhi: float, q_air: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,
