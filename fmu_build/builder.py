@@ -54,7 +54,6 @@ FORMAT = 1  # version of the FMU's file layout and config, part of every digest
 FMU_PHYSICS = ("paper", "classic", ENVELOPE)
 # What the envelope physics needs in BuildingSpec.extra (a spec without them cannot run it in an FMU).
 ENVELOPE_EXTRA = (ENVELOPE_KEY, SCHEDULES_KEY, SOLAR_KEY)
-TABLE_SUFFIXES = (".htm", ".html")
 DEFAULT_WEATHER = "Hot_Dry"
 RUNTIMES = ("pythonfmu", "native")
 DEFAULT_RUNTIME = "pythonfmu"

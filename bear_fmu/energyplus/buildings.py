@@ -89,6 +89,13 @@ def _run_weather() -> Path:
     return Path(weather_files["usa_co_denver"])
 
 
+def is_table_report(source: Source) -> bool:
+    """Whether a source names an EnergyPlus HTML table report (zone boxes only) rather than a model."""
+    if isinstance(source, str) and is_building_type(source):
+        return False
+    return _KIND_BY_SUFFIX.get(Path(source).suffix.casefold()) == "table"
+
+
 def _resolve(source: Source) -> tuple[str, Path, str | None]:
     """(kind, file, building type or None) of a source: a building type name or a model/report path."""
     if isinstance(source, str) and is_building_type(source):

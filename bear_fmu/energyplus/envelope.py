@@ -32,8 +32,7 @@ from typing import Any, Union
 import numpy as np
 
 from bear_fmu.cache import cache_key, get_or_build_json, sha256_file
-from bear_fmu.energyplus.buildings import _resolve, load_building
-from bear_fmu.energyplus.prototypes import is_building_type
+from bear_fmu.energyplus.buildings import _resolve, is_table_report, load_building
 from bear_fmu.energyplus.runner import (EnergyPlusError, energyplus_version, load_model, run_energyplus,
                                        save_epjson)
 from bear_fmu.model.building import BuildingSpec
@@ -47,6 +46,7 @@ from bear_fmu.model.envelope import (
     Element,
     EnvelopeData,
     Window,
+    angle_between,
     opaque_groups,
     outside_film,
     window_groups,
@@ -447,8 +447,7 @@ def _ventilation(objects: list[dict[str, Any]], hourly: dict[str, dict[str, np.n
         if c_w is None:
             if wind_direction is None:
                 raise EnvelopeExtractionError(f"{_OPENING} in {o['zone']}: its effectiveness needs the wind direction")
-            off = np.abs((np.asarray(wind_direction) - o["angle"] + 180.0) % 360.0 - 180.0)
-            c_w = 0.55 - 0.25 * off / 180.0
+            c_w = 0.55 - 0.25 * angle_between(wind_direction, o["angle"]) / 180.0
         open_area = o["opening"] * schedule * (wind <= o["max_wind"])
         out.append(Ventilation(zone=o["zone"], conductance=C_AIR * rho * c_w * open_area * wind,
                                stack=C_AIR * rho * open_area * math.sqrt(GRAVITY * o["height"]),
@@ -512,21 +511,7 @@ def default_physics(source: Source | BuildingSpec) -> str:
     """
     if isinstance(source, BuildingSpec):
         return "envelope" if ENVELOPE_KEY in source.extra else "paper"
-    return "paper" if _is_table_report(source) else "envelope"
-
-
-def _is_table_report(source: Source) -> bool:
-    """Whether a source names an EnergyPlus HTML table report (zone boxes only) rather than a model."""
-    return not (isinstance(source, str) and is_building_type(source)) and Path(source).suffix.lower() in (".htm",
-                                                                                                         ".html")
-
-
-def concrete_settings(settings: ModelSettings | None, source: Source | BuildingSpec) -> ModelSettings:
-    """The settings (None: the defaults) with physics "auto" made concrete for this building (`default_physics`)."""
-    settings = settings or ModelSettings()
-    if settings.physics != AUTO:
-        return settings
-    return settings.resolved(default_physics(source) == "envelope")
+    return "paper" if is_table_report(source) else "envelope"
 
 
 class EnvelopeFallbackWarning(UserWarning):
@@ -547,8 +532,10 @@ def load_for_physics(source: Source | BuildingSpec, weather: Source, settings: M
     """
     from bear_fmu.weather import resolve_weather
 
-    auto = (settings or ModelSettings()).physics == AUTO
-    settings = concrete_settings(settings, source)
+    settings = settings or ModelSettings()
+    auto = settings.physics == AUTO
+    if auto:
+        settings = settings.resolved(default_physics(source) == "envelope")
     if settings.physics == "envelope":
         if isinstance(source, BuildingSpec):
             if ENVELOPE_KEY not in source.extra:
@@ -559,7 +546,7 @@ def load_for_physics(source: Source | BuildingSpec, weather: Source, settings: M
             if site is not None and site != wanted:  # its schedules and solar geometry are that weather's
                 raise ValueError(f"the spec's envelope data were made for the weather {site}, not {wanted}")
             return source, settings
-        if _is_table_report(source):
+        if is_table_report(source):
             raise ValueError(f"the envelope physics needs an EnergyPlus model (a prototype name, IDF or epJSON), "
                              f"not the table report {Path(source).name}: it has no constructions or schedules")
         try:

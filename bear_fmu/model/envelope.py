@@ -45,7 +45,8 @@ from __future__ import annotations
 import base64
 import math
 import zlib
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -126,12 +127,16 @@ def natural_convection(dt: np.ndarray, up: np.ndarray, factors: tuple | None = N
     return np.maximum(h, H_CONV_MIN, out=h)
 
 
+def angle_between(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
+    """The angle between two compass directions (degrees), 0..180."""
+    return np.abs((np.asarray(a) - np.asarray(b) + 180.0) % 360.0 - 180.0)
+
+
 def windward_factor(wind_direction: np.ndarray, azimuth: np.ndarray, up: np.ndarray) -> np.ndarray:
     """TARP's wind factor W_f: 1 for faces the wind meets within 100 deg of their normal and for (nearly)
     horizontal faces (|up| >= 0.98), 0.5 for leeward ones; directions in degrees clockwise from north, the wind's
     the direction it comes from. Broadcasts (hours, faces)."""
-    off = np.abs((np.asarray(wind_direction) - np.asarray(azimuth) + 180.0) % 360.0 - 180.0)
-    return np.where((off <= 100.0) | (np.abs(up) >= 0.98), 1.0, 0.5)
+    return np.where((angle_between(wind_direction, azimuth) <= 100.0) | (np.abs(up) >= 0.98), 1.0, 0.5)
 
 
 def heat_flow_direction(kind: str, position: str) -> str | None:
@@ -428,36 +433,33 @@ def _merge_key(e: Element) -> tuple:
             round(e.outside_resistance, 4))
 
 
+def _lump(items: tuple, key: Callable[[Any], tuple]) -> list:
+    """Items (elements or windows) with an equal key lumped into one of summed area; the forced film, per m2, is
+    area-weighted (None if either lacks it)."""
+    groups: dict[tuple, Any] = {}
+    for item in items:
+        k = key(item)
+        g = groups.get(k)
+        if g is None:
+            groups[k] = item
+            continue
+        forced = None if g.forced_film is None or item.forced_film is None else (
+            (g.forced_film * g.area + item.forced_film * item.area) / (g.area + item.area))
+        groups[k] = replace(g, area=g.area + item.area, forced_film=forced)
+    return list(groups.values())
+
+
 def merge_elements(elements: tuple[Element, ...]) -> list[Element]:
     """Lump elements with equal `_merge_key` into one of summed area (fewer states, same physics)."""
-    groups: dict[tuple, Element] = {}
-    for e in elements:
-        key = _merge_key(e)
-        if key in groups:
-            g = groups[key]
-            forced = None if g.forced_film is None or e.forced_film is None else (
-                (g.forced_film * g.area + e.forced_film * e.area) / (g.area + e.area))  # the film per m2 of both
-            groups[key] = Element(**{**g.__dict__, "area": g.area + e.area, "forced_film": forced})
-        else:
-            groups[key] = e
-    return list(groups.values())
+    return _lump(elements, _merge_key)
 
 
 def merge_windows(windows: tuple[Window, ...]) -> list[Window]:
     """Lump a zone's windows of one glazing, orientation and film into one of summed area (same physics: their
-    faces share every temperature; the forced film is per m2, so area-weighted)."""
-    groups: dict[tuple, Window] = {}
-    for w in windows:
-        key = (w.zone.casefold(), w.u_value, w.shgc, w.transmittance, round(w.azimuth, 1), round(w.tilt, 1), w.panes,
-               round(w.sky_view, 2), w.emissivity, round(w.outside_resistance, 4), w.forced_film is None)
-        if key in groups:
-            g = groups[key]
-            forced = None if w.forced_film is None else (
-                (g.forced_film * g.area + w.forced_film * w.area) / (g.area + w.area))
-            groups[key] = Window(**{**g.__dict__, "area": g.area + w.area, "forced_film": forced})
-        else:
-            groups[key] = w
-    return list(groups.values())
+    faces share every temperature)."""
+    return _lump(windows, lambda w: (w.zone.casefold(), w.u_value, w.shgc, w.transmittance, round(w.azimuth, 1),
+                                     round(w.tilt, 1), w.panes, round(w.sky_view, 2), w.emissivity,
+                                     round(w.outside_resistance, 4), w.forced_film is None))
 
 
 def window_groups(windows: tuple[Window, ...]) -> list[tuple[float, float, int]]:
