@@ -84,7 +84,7 @@ def _inputs(model, steps: int, rng: np.random.Generator) -> tuple[np.ndarray, ..
     """Plausible per-step inputs: outdoor and ground degC, GHI W/m2, heat per node W."""
     t_out = 15 + 10 * np.sin(np.arange(steps) * 2 * np.pi / 24)
     ghi = np.clip(800 * np.sin((np.arange(steps) - 6) * 2 * np.pi / 24), 0, None)
-    q = rng.uniform(-2000, 2000, (steps, model.n_states))
+    q = rng.uniform(-2000, 2000, (steps, model.n_zones))
     return t_out, np.full(steps, 15.0), ghi, q
 
 
@@ -101,21 +101,22 @@ def bench_model(models: dict, budget: Budget) -> list[Row]:
         def run() -> None:
             y = x
             for k in range(budget.steps):
-                y = stepper.step(y, t_out[k], t_g[k], ghi[k], q[k], 120.0, out=out)
+                y = stepper.step(0.0, y, t_out[k], t_g[k], ghi[k], 0.0, 0.0, q[k], 120.0, out=out)
 
         rows.append(_row("model", f"{name} ({model.n_zones} zones)", "model step", "us",
                          _timed(run, budget.repeats), 1e6 / budget.steps, budget.bear_us, budget.bear_label))
         for n in BATCH_SIZES:
-            batch = model.batch_stepper(n, 3600.0)
+            batch = stepper
             X = np.full((n, model.n_states), 21.0)
-            Q = rng.uniform(-2000, 2000, (n, model.n_states))
+            Q = rng.uniform(-2000, 2000, (n, model.n_zones))
             buf = np.empty_like(X)
             steps = max(10, budget.steps // max(1, n // 16))
 
             def run_batch() -> None:
                 y = X
                 for k in range(steps):
-                    y = batch.step(y, t_out[k % budget.steps], 15.0, ghi[k % budget.steps], Q, 120.0, out=buf)
+                    y = batch.step(0.0, y, t_out[k % budget.steps], 15.0, ghi[k % budget.steps], 0.0, 0.0, Q, 120.0,
+                                   out=buf)
 
             secs = _timed(run_batch, budget.repeats)
             rows.append(_row("model", f"{name} ({model.n_zones} zones)", f"batch of {n}", "Mzone-steps/s",
@@ -145,7 +146,7 @@ def bench_scaling(models: dict, budget: Budget) -> list[Row]:
 
                 def run() -> None:
                     for k in range(budget.steps):
-                        stepper.step(x, t_out[k], t_g[k], ghi[k], q[k], 120.0, out=out)
+                        stepper.step(0.0, x, t_out[k], t_g[k], ghi[k], 0.0, 0.0, q[k], 120.0, out=out)
 
                 samples = [s * 1e6 / budget.steps for s in _timed(run, budget.repeats)]
             else:
@@ -168,7 +169,7 @@ def memory_flat(model, years: int = 10) -> tuple[float, float]:
     marks = []
     for _ in range(years):
         for k in range(hours):
-            x = stepper.step(x, t_out[k], t_g[k], ghi[k], q[k], 120.0, out=out)
+            x = stepper.step(0.0, x, t_out[k], t_g[k], ghi[k], 0.0, 0.0, q[k], 120.0, out=out)
         marks.append(tracemalloc.get_traced_memory()[0] / 1024)
     tracemalloc.stop()
     return marks[0], marks[-1]
@@ -311,7 +312,7 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
 
         def run() -> None:
             for k in range(budget.steps):
-                stepper.advance(3600.0 * (k % 8760), x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air, 120.0, out=out)
+                stepper.step(3600.0 * (k % 8760), x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air, 120.0, out=out)
 
         rows.append(_row("envelope", case, "model step with node heat", "us",
                          [s * 1e6 / budget.steps for s in _timed(run, budget.repeats)], 1.0, budget.bear_us,

@@ -17,11 +17,11 @@ def _growth(steps: int, **step_kwargs) -> tuple[int, int]:
     out = np.empty(18)
     q = np.linspace(-1000, 1000, 18)
     for _ in range(100):  # warm-up: let caches and interned objects settle
-        stepper.step(x, 10.0, 12.0, 300.0, q, 120.0, out=out, **step_kwargs)
+        stepper.step(0.0, x, 10.0, 12.0, 300.0, q_air=q, activity=120.0, out=out, **step_kwargs)
     tracemalloc.start()
     before = tracemalloc.get_traced_memory()[0]
     for k in range(steps):
-        x = stepper.step(x, 10.0 + (k % 24), 12.0, 300.0, q, 120.0, out=out, **step_kwargs)
+        x = stepper.step(0.0, x, 10.0 + (k % 24), 12.0, 300.0, q_air=q, activity=120.0, out=out, **step_kwargs)
     after, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return after - before, peak - before
@@ -45,15 +45,15 @@ def test_native_step_with_occupants_keeps_memory_flat():
 
 def test_batch_step_keeps_memory_flat():
     model = BuildingModel(grid_building(18))
-    batch = model.batch_stepper(64, 3600.0)
+    batch = model.stepper(3600.0)
     X = np.full((64, 18), 21.0)
     out = np.empty_like(X)
     for _ in range(10):
-        batch.step(X, 10.0, 12.0, 300.0, 0.0, 120.0, out=out)
+        batch.step(0.0, X, 10.0, 12.0, 300.0, activity=120.0, out=out)
     tracemalloc.start()
     before = tracemalloc.get_traced_memory()[0]
     for _ in range(2000):
-        X = batch.step(X, 10.0, 12.0, 300.0, 0.0, 120.0, out=out)
+        X = batch.step(0.0, X, 10.0, 12.0, 300.0, activity=120.0, out=out)
     after = tracemalloc.get_traced_memory()[0]
     tracemalloc.stop()
     assert after - before < NO_ARRAY

@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from bear_fmu.cli import main
+from state_space import NodeHeatStep
 
 
 def test_list_names_buildings_and_climates(capsys):
@@ -67,7 +68,7 @@ def test_simulate_envelope_physics_equals_the_model_stepped_by_hand(tmp_path, sh
     model = BuildingModel(spec, ModelSettings(physics="envelope"))
     weather = read_epw(resolve_weather("Chicago").path)
     data, t_ground = weather.data, ground_temperatures(weather)[0]  # January's
-    stepper = model.stepper(3600.0)
+    stepper = NodeHeatStep(model, 3600.0)
     x = np.full(model.n_states, 22.0)
     first = 9 * 24  # 10 January 00:00, hour 216 of the file
     for k in range(24):

@@ -26,7 +26,7 @@ def test_one_zone_step_response_is_analytic():
     t_out, q, t0 = -5.0, 1500.0, 20.0
     t_inf = t_out + q / ua
     for dt in (60.0, 900.0, 3600.0, 86400.0):
-        x = model.stepper(dt).step(np.array([t0]), t_out, 0.0, 0.0, np.array([q]), activity=120.0)
+        x = model.stepper(dt).step(0.0, np.array([t0]), t_out, 0.0, 0.0, q_air=np.array([q]), activity=120.0)
         expected = t_inf + (t0 - t_inf) * np.exp(-dt * ua / c)
         assert x[0] == pytest.approx(expected, rel=0, abs=1e-9)
 
@@ -49,7 +49,7 @@ def test_two_adiabatic_zones_conserve_heat():
     assert abs(np.linalg.det(model.ss.A)) < 1e-30
     c = model.network.c
     x0 = np.array([30.0, 10.0])
-    x = model.stepper(3600.0).step(x0, 0.0, 0.0, 0.0, np.zeros(2), activity=0.0)
+    x = model.stepper(3600.0).step(0.0, x0, 0.0, 0.0, 0.0, q_air=np.zeros(2), activity=0.0)
     assert c @ x == pytest.approx(c @ x0, rel=1e-12)
     k = model.network.K[0, 1]
     assert k == pytest.approx(3.0 * 10.0 * 6.0)  # shared wall 3 m x 10 m at 6 W/m2K

@@ -13,6 +13,7 @@ import bear_fmu.env  # noqa: F401  (registers bear_fmu/Building-v0)
 from bear_fmu.env import BearEnv, BearVectorEnv
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.weather import read_epw, resolve_weather
+from state_space import NodeHeatStep
 
 pytest.importorskip("pyenergyplus")
 
@@ -61,7 +62,7 @@ def test_trajectory_is_the_model_stepped_with_its_node_heat(spec, tucson):
     actions = np.random.default_rng(1).uniform(-1, 1, (48, 6))
     observations, _, states = _run(env, actions)
     model = BuildingModel(spec, ModelSettings(physics="envelope"))
-    stepper = model.stepper(3600.0)
+    stepper = NodeHeatStep(model, 3600.0)
     first = (31 + 28 + 31 + 30 + 31 + 30 + 2) * 24
     data = tucson.data
     x = np.full(model.n_states, 22.0)  # uniform T_start: every node at it
@@ -73,7 +74,7 @@ def test_trajectory_is_the_model_stepped_with_its_node_heat(spec, tucson):
         q = model.node_heat(k * 3600.0, x, t_out, t_ground, ghi, dni, dhi, q_air=np.asarray(a) * 8000.0)
         x = stepper.step(x, t_out, t_ground, ghi, q)
         expected.append(x)
-    # The env takes the fused step (Stepper.advance): the same sums in another order, the films' cube roots
+    # The env takes the fused step (Step.step): the same sums in another order, the films' cube roots
     # carrying the round-off over the 48 steps.
     np.testing.assert_allclose(states, expected, rtol=0, atol=1e-8)
     np.testing.assert_allclose(observations[:, :6], states[:, :6], rtol=0, atol=0)

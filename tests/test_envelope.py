@@ -13,6 +13,7 @@ from bear_fmu.model.envelope import (
     C_AIR, ENVELOPE_KEY, RHO_AIR, R_SE, Element, EnvelopeData, half_if_symmetric, inside_film, slabs,
 )
 from envelope_cases import HOURS, two_zone_spec, weather, zone
+from state_space import NodeHeatStep
 
 ENVELOPE = ModelSettings(physics="envelope")
 
@@ -61,7 +62,7 @@ def test_one_zone_step_response_matches_the_analytic_solution():
     coef = np.linalg.solve(vecs, -np.ones(2))  # x(0) = 0, steady state = T_out = 1 everywhere
 
     dt, n = 600.0, 288
-    stepper = model.stepper(dt)
+    stepper = NodeHeatStep(model, dt)
     x = np.zeros(2)
     for k in range(1, n + 1):
         x = stepper.step(x, 1.0, 0.0, 0.0)
@@ -119,7 +120,7 @@ def test_energy_is_conserved_over_a_year():
     model = BuildingModel(two_zone_spec(), ENVELOPE)
     net, gains = model.envelope.net, model.gains
     dt = 3600.0
-    stepper = model.stepper(dt)
+    stepper = NodeHeatStep(model, dt)
     n, p = model.n_states, model.ss.n_inputs
     # The exact integral of x over a step: d/dt [x, u, s] = [A x + B u, 0, x].
     aug = np.zeros((2 * n + p, 2 * n + p))

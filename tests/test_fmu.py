@@ -191,7 +191,7 @@ def _native(office, inputs: pd.DataFrame, h: float, weather=None, settings=None)
             sample = weather.at(t)
             t_out, t_ground, ghi = sample.dry_bulb, sample.ground, sample.ghi
         q = row[zone_names("Q_hvac", M)].to_numpy() + row[zone_names("Q_other", M)].to_numpy()
-        x = stepper.step(x, t_out, t_ground, ghi, q=q, activity=row["activity"], occupants=occ)
+        x = stepper.step(t, x, t_out, t_ground, ghi, q_air=q, activity=row["activity"], occupants=occ)
         rows.append(np.concatenate([x[:M], model.occupant_heat(x, row["activity"], occ)]))
     return pd.DataFrame(rows, index=times, columns=zone_names("T", M) + zone_names("Q_occ", M))
 

@@ -25,6 +25,7 @@ from fmu_build import build_fmu  # noqa: E402
 from fmu_build.builder import RUNTIMES, prepare  # noqa: E402
 
 from fmu_helpers import assert_valid_fmu, zone_names  # noqa: E402
+from state_space import NodeHeatStep  # noqa: E402
 
 BUILDING, CITY = "OfficeSmall", "Chicago"
 DAY = 86400.0
@@ -94,7 +95,7 @@ def _native(model: BuildingModel, inputs: pd.DataFrame, series: WeatherSeries | 
     """Zone temperatures at every input time of the native model stepped as the FMU steps (node_heat + stepper):
     inputs, or the weather file sampled at t (series), held over [t, t+h)."""
     m = model.n_zones
-    stepper = model.stepper(H)
+    stepper = NodeHeatStep(model, H)
     x = np.full(model.n_states, T_START)
     rows = [x[:m].copy()]
     columns = {name: inputs[zone_names(name, m)].to_numpy() if zone_names(name, m)[0] in inputs else np.zeros(
@@ -207,7 +208,7 @@ def test_mass_nodes_start_between_the_zones_and_step_as_the_native_model(fmus, m
     assert np.array_equal(x0[:m], starts)
     assert np.all((x0[m:] >= starts.min() - 1e-9) & (x0[m:] <= starts.max() + 1e-9))
     assert len(np.unique(np.round(x0[m:], 6))) > m  # interzone elements lie between their zones
-    stepper, series, x = model.stepper(H), WeatherSeries(*weather), x0
+    stepper, series, x = NodeHeatStep(model, H), WeatherSeries(*weather), x0
     for k in range(48):
         w = series.at(k * H)
         q = model.node_heat(k * H, x, w.dry_bulb, w.ground, w.ghi, w.dni, w.dhi)

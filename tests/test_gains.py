@@ -14,6 +14,7 @@ from bear_fmu.model.gains import Schedules, Ventilation
 from bear_fmu.model.grid import grid_building
 from bear_fmu.model.occupancy import sensible_heat
 from envelope_cases import HOURS, two_zone_envelope, two_zone_spec
+from state_space import NodeHeatStep
 
 ENVELOPE = ModelSettings(physics="envelope")
 
@@ -96,7 +97,7 @@ def test_a_large_airflow_pulls_the_air_to_outdoors_without_overshoot():
     fan = dataclasses.replace(base, infiltration=np.tile([1e6, 0.0], (HOURS, 1)))
     model = _model(fan)
     x = np.full(model.n_states, 20.0)
-    stepper = model.stepper(3600.0)
+    stepper = NodeHeatStep(model, 3600.0)
     for _ in range(3):
         q = model.node_heat(0.0, x, 0.0, 20.0, 0.0, 0.0, 0.0)
         x = stepper.step(x, 0.0, 20.0, 0.0, q)
@@ -148,11 +149,12 @@ def test_batched_node_heat_equals_one_copy_at_a_time():
 
 
 @pytest.mark.parametrize("physics", ["envelope", "paper"])
-def test_advance_is_node_heat_then_step(physics):
-    """The fused step (sources straight into one matrix) is the node-heat step, with occupants and flags."""
+def test_step_is_node_heat_then_state_space(physics):
+    """The one step (sources straight into one matrix) is the state space driven by the node heat, with
+    occupants and flags."""
     spec = two_zone_spec() if physics == "envelope" else grid_building(2)
     model = BuildingModel(spec, ModelSettings(physics=physics, full_occ=(1.0, 2.0)))
-    stepper = model.stepper(900.0)
+    stepper, reference = model.stepper(900.0), NodeHeatStep(model, 900.0)
     rng = np.random.default_rng(7)
     for t in (0.0, 9.25 * 3600, 13.5 * 3600, 180 * 86400.0 + 1800):
         x = rng.uniform(15.0, 35.0, model.n_states)  # zone B above and below its fan's 24 C limit
@@ -161,8 +163,8 @@ def test_advance_is_node_heat_then_step(physics):
         weather = (rng.uniform(-5, 35), 12.0, rng.uniform(0, 800), rng.uniform(0, 800), rng.uniform(0, 200))
         for flags in ((True, True), (False, True), (True, False)):
             q = model.node_heat(t, x, *weather, q_air=q_air, internal_gains=flags[0], people=flags[1])
-            want = stepper.step(x, *weather[:3], q, 110.0, occupants)
-            got = stepper.advance(t, x, *weather, q_air, 110.0, occupants, *flags)
+            want = reference.step(x, *weather[:3], q, 110.0, occupants)
+            got = stepper.step(t, x, *weather, q_air, 110.0, occupants, *flags)
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-10)
 
 

@@ -65,8 +65,9 @@ def test_trajectory_matches_bear(bear_reference, case):
     np.testing.assert_allclose(observations[0, :m], x)
     scale = model.ac_map * model.settings.max_power
     for k in range(len(actions)):
-        x = stepper.step(x, record["OutTemp_first"][k], record["GroundTemp_first"][k],
-                         record["ghi_first"][k] * TUCSON_GHI_MAX, actions[k] * scale, record["Occupancy_first"][k])
+        x = stepper.step(k * model.settings.dt, x, record["OutTemp_first"][k], record["GroundTemp_first"][k],
+                         record["ghi_first"][k] * TUCSON_GHI_MAX, q_air=actions[k] * scale,
+                         activity=record["Occupancy_first"][k])
         np.testing.assert_allclose(x, observations[k + 1, :m], rtol=0, atol=1e-6)
 
 

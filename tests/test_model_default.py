@@ -10,6 +10,7 @@ from bear_fmu.model.datadriven import Trajectory, fit
 from bear_fmu.model.dynamics import simulate
 from bear_fmu.model.occupancy import sensible_heat
 from reference_cases import TUCSON_TZ, reference_spec
+from state_space import NodeHeatStep
 
 U = (6.0, 2.0, 0.5, 0.25, 2.0, 0.3, 2.6)
 
@@ -58,7 +59,7 @@ def test_steady_state_balances_heat():
     q = np.array([500.0, 0.0, 200.0])
     x = np.full(3, 20.0)
     for _ in range(20):
-        x = stepper.step(x, 5.0, 10.0, 0.0, q, activity=120.0)
+        x = stepper.step(0.0, x, 5.0, 10.0, 0.0, q_air=q, activity=120.0)
     net = model.network
     occ = model.occupant_heat(x, 120.0)
     assert occ == pytest.approx(np.array([2.0, 0.0, 1.0]) * sensible_heat(120.0, x.mean()))
@@ -70,13 +71,13 @@ def test_occupants_input_equals_nominal_occupancy():
     model = BuildingModel(_two_storey(), ModelSettings(full_occ=(2.0, 1.0, 3.0)))
     st = model.stepper(900.0)
     x = np.array([21.0, 23.0, 26.0])
-    nominal = st.step(x, 5.0, 10.0, 300.0, np.zeros(3), 130.0).copy()
-    explicit = st.step(x, 5.0, 10.0, 300.0, np.zeros(3), 130.0, occupants=np.array([2.0, 1.0, 3.0]))
+    nominal = st.step(0.0, x, 5.0, 10.0, 300.0, activity=130.0).copy()
+    explicit = st.step(0.0, x, 5.0, 10.0, 300.0, activity=130.0, occupants=np.array([2.0, 1.0, 3.0]))
     np.testing.assert_allclose(explicit, nominal, rtol=0, atol=1e-12)
     # With no nominal occupancy the whole occupant heat is held over the step instead of its linear
     # part being integrated exactly: close to, not equal to, the nominal result.
     bare = BuildingModel(_two_storey(), ModelSettings()).stepper(900.0)
-    np.testing.assert_allclose(bare.step(x, 5.0, 10.0, 300.0, np.zeros(3), 130.0,
+    np.testing.assert_allclose(bare.step(0.0, x, 5.0, 10.0, 300.0, activity=130.0,
                                          occupants=np.array([2.0, 1.0, 3.0])), nominal, atol=0.05)
 
 
@@ -87,10 +88,14 @@ def test_batch_equals_single_steps():
     X = rng.uniform(15, 30, (n, 3))
     t_out, ghi = rng.uniform(-10, 35, n), rng.uniform(0, 900, n)
     Q = rng.uniform(-3000, 3000, (n, 3))
-    batch = model.batch_stepper(n, 900.0).step(X, t_out, 12.0, ghi, Q, activity=110.0)
-    single = model.stepper(900.0)
+    step = model.stepper(900.0)
+    batch = step.step(0.0, X, t_out, 12.0, ghi, q_air=Q, activity=110.0).copy()
+    reference = NodeHeatStep(model, 900.0)
     for i in range(n):
-        np.testing.assert_allclose(batch[i], single.step(X[i], t_out[i], 12.0, ghi[i], Q[i], 110.0), atol=1e-12)
+        np.testing.assert_allclose(batch[i], step.step(0.0, X[i], t_out[i], 12.0, ghi[i], q_air=Q[i], activity=110.0),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(batch[i], reference.step(X[i], t_out[i], 12.0, ghi[i], Q[i], 110.0),
+                                   rtol=0, atol=1e-12)
 
 
 def test_datadriven_fit_recovers_the_physics():

@@ -7,8 +7,6 @@ import gymnasium as gym
 import numpy as np
 
 from ..env.rewards import L2Reward
-from ..model.occupancy import sensible_heat_nonlinear
-from ..model.statespace import N_WEATHER_INPUTS
 
 
 class MPCController:
@@ -20,9 +18,9 @@ class MPCController:
     the sum of the env's rewards over the horizon, and applies u_0. The weights are the env's L2Reward's
     unless given. The weather is the series the env will use (a perfect forecast); the occupants'
     nonlinear heat is held at the current mean temperature (exact without occupants).
-    Envelope physics: q_{k+t} is the model's node heat of the disturbances (gains, solar, airflows:
-    node_heat with no HVAC) and g_t the air nodes' share of HVAC heat it keeps (node_heat is affine in the
-    HVAC heat), both at the state x_0 held over the horizon: the first step's prediction is exact.
+    Envelope physics: q_{k+t} is the model's node heat of the disturbances (gains, solar, airflows, films)
+    and g_t the air nodes' share of HVAC heat it keeps (the step is affine in the HVAC heat), both the model's
+    own step (`Step.response`) from the state x_0 held over the horizon: the first step's prediction is exact.
     """
 
     def __init__(self, env: gym.Env, horizon: int = 12, weights: tuple[float, float] | None = None,
@@ -41,15 +39,12 @@ class MPCController:
                              "FMU shows the zone temperatures only): use backend='native' for envelope physics")
         self.horizon, self.solver = int(horizon), solver
         m, n = task.n_zones, task.model.n_states
-        d = task.model.discrete(task.settings.dt)
-        self._b_weather = d.B_d[:, :N_WEATHER_INPUTS]
-        self._b_nodes = d.B_d[:, N_WEATHER_INPUTS:]
-        heat = self._b_nodes[:, :m]
-        self._b_occ = heat @ task.model.full_occ
+        self._step = task.model.stepper(task.settings.dt)
+        a_d = task.model.discrete(task.settings.dt).A_d
+        self._A_T = np.ascontiguousarray(a_d.T)
+        heat = self._step.F[:, self._step.layout.slice("air")]  # the next state per W at each zone's air node
         self._hvac = np.flatnonzero(task.ac_map)
         ac = task.ac_map[self._hvac]
-        self._weather = task.forcing.weather(task.model.ss.input_names[:N_WEATHER_INPUTS])
-        self._activity = task.forcing.activity
 
         H, h = self.horizon, len(self._hvac)
         self._x0 = cp.Parameter(n, name="x0")
@@ -63,7 +58,7 @@ class MPCController:
         previous = self._x0
         for t in range(H):
             heat_t = cp.multiply(self._gain[:, t], self._u[:, t])
-            constraints.append(x[:, t] == d.A_d @ previous + b_u @ heat_t + self._disturbance[:, t])
+            constraints.append(x[:, t] == a_d @ previous + b_u @ heat_t + self._disturbance[:, t])
             err = cp.multiply(ac, x[self._hvac, t] - task.target[self._hvac])
             cost += weights[1] * cp.norm(err, 2) + weights[0] * cp.norm(cp.multiply(ac, self._u[:, t]), 2)
             previous = x[:, t]
@@ -74,30 +69,18 @@ class MPCController:
         base, task = self.env, self.task
         x0 = base.state
         k = base.step_index
-        idx = np.minimum(np.arange(k, k + self.horizon), len(self._activity) - 1)
-        t_mean = float(x0[: task.n_zones].mean())
-        occ = np.outer(self._b_occ, sensible_heat_nonlinear(self._activity[idx], t_mean))
+        f = task.forcing
+        idx = np.minimum(np.arange(k, k + self.horizon), len(f.activity) - 1)
+        # The step from x0 at every step of the horizon: its free end state less A_d x0 is the disturbance.
+        free, share = self._step.response(task.times[idx], np.tile(x0, (len(idx), 1)), f.t_out[idx],
+                                          f.t_ground[idx], f.ghi[idx], f.dni[idx], f.dhi[idx],
+                                          activity=f.activity[idx])
         self._x0.value = x0
-        disturbance = self._b_weather @ self._weather[idx].T + occ
-        if task.envelope:
-            q0, gain = self._envelope_forecast(x0, idx)
-            disturbance += self._b_nodes @ q0.T
-            self._gain.value = gain[:, self._hvac].T
-        self._disturbance.value = disturbance
+        self._disturbance.value = (free - x0 @ self._A_T).T
+        self._gain.value = share[:, self._hvac].T
         self._problem.solve(solver=self.solver)
         if self._u.value is None:
             raise RuntimeError(f"MPC problem at step {k}: solver status {self._problem.status}")
         command = np.zeros(task.n_zones)
         command[self._hvac] = self._u.value[:, 0]
         return task.action_from_command(command)
-
-    def _envelope_forecast(self, x0: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Node heat (H, n) without HVAC over the steps idx at x0, and per zone the HVAC heat kept (H, M)."""
-        task = self.task
-        f, m = task.forcing, task.n_zones
-        x = np.broadcast_to(x0, (len(idx), len(x0)))
-        weather = (task.times[idx], x, f.t_out[idx], f.t_ground[idx], f.ghi[idx], f.dni[idx], f.dhi[idx])
-        q0 = task.model.node_heat(*weather)
-        # One watt at every air node: each zone's air balance sees only its own (node_heat is affine in q_air).
-        gain = task.model.node_heat(*weather, q_air=np.ones((len(idx), m)))[:, :m] - q0[:, :m]
-        return q0, gain

@@ -62,8 +62,8 @@ class NativeBackend(Backend):
              q_hvac: np.ndarray) -> np.ndarray:
         """One step; the zone temperatures."""
         i, j = self._i, 1 - self._i
-        self._stepper.advance(t, self._states[i], t_out, t_ground, ghi, dni, dhi, q_hvac, activity,
-                              out=self._states[j])
+        self._stepper.step(t, self._states[i], t_out, t_ground, ghi, dni, dhi, q_hvac, activity,
+                           out=self._states[j])
         self._i = j
         return self._zones[j]
 

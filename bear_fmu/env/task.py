@@ -238,16 +238,12 @@ def envelope_state_bounds(task: "BuildingTask") -> tuple[np.ndarray, np.ndarray]
     Its state-dependent gains (occupants, airflows) leave no invariant box as simple as `state_bounds`'s:
     this one is empirical, the extreme commands giving the extreme temperatures of a near-monotone network.
     """
-    model = task.model
-    stepper = model.batch_stepper(2, task.settings.dt)
+    step = task.model.stepper(task.settings.dt)
     x = np.tile(task.x0, (2, 1))
-    q = np.zeros_like(x)
     q_air = np.stack([task.q_scale, -task.q_scale])
     lo, hi = x[0].copy(), x[0].copy()
     for k, (t_out, t_ground, ghi, dni, dhi, activity) in enumerate(task.rows):
-        t = np.full(2, task.times[k])
-        model.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=q_air, out=q)
-        x = stepper.step(x, t_out, t_ground, ghi, q, activity)
+        step.step(task.times[k], x, t_out, t_ground, ghi, dni, dhi, q_air, activity, out=x)
         np.minimum(lo, x.min(axis=0), out=lo)
         np.maximum(hi, x.max(axis=0), out=hi)
     return lo - ENVELOPE_BOUND_MARGIN, hi + ENVELOPE_BOUND_MARGIN
@@ -445,15 +441,14 @@ class BuildingTask:
         """
         if not self.warmup_days:
             return x0
-        model, m = self.model, self.n_zones
-        stepper = model.stepper(self.settings.dt)
+        m = self.n_zones
+        step = self.model.stepper(self.settings.dt)
         per_day = max(1, int(round(_DAY_S / self.settings.dt)))
-        x, q = x0.copy(), np.zeros_like(x0)
+        x = x0.copy()
         for _ in range(self.warmup_days):
             for k in range(first, min(first + per_day, len(self.rows))):
                 t_out, t_ground, ghi, dni, dhi, activity = self.rows[k]
-                model.node_heat(self.times[k], x, t_out, t_ground, ghi, dni, dhi, out=q)
-                stepper.step(x, t_out, t_ground, ghi, q, activity, out=x)
+                step.step(self.times[k], x, t_out, t_ground, ghi, dni, dhi, None, activity, out=x)
                 x[:m] = x0[:m]
         return x
 

@@ -103,11 +103,10 @@ class BearVectorEnv(VectorEnv):
                                  for t in self.tasks])
         m, n_states = task.n_zones, task.model.n_states
         self._m, self._dt = m, dt
-        self._stepper = task.model.batch_stepper(n, dt)
+        self._stepper = task.model.stepper(dt)
         self._X = np.zeros((n, n_states))
         self._X_next = np.zeros((n, n_states))
         self._Q = np.zeros((n, m))
-        self._node_Q = np.zeros((n, n_states))
         self._mean_w = np.full(m, 1.0 / m)
         self._k = np.zeros(n, dtype=int)
         self._end = np.zeros(n, dtype=int)
@@ -181,11 +180,8 @@ class BearVectorEnv(VectorEnv):
         t_out, t_ground, ghi, dni, dhi, activity = self._inputs[self._task_of, k].T
         Q = np.multiply(a, task.q_scale, out=self._Q)
         X_prev = self._X
-        heat = Q
-        if task.envelope:
-            heat = task.model.node_heat(task.times[k], X_prev, t_out, t_ground, ghi, dni, dhi, q_air=Q,
-                                        out=self._node_Q)
-        X_all = self._stepper.step(X_prev, t_out, t_ground, ghi, heat, activity, out=self._X_next)
+        X_all = self._stepper.step(task.times[k], X_prev, t_out, t_ground, ghi, dni, dhi, Q, activity,
+                                   out=self._X_next)
         X, X_prev = X_all[:, :self._m], X_prev[:, :self._m]
         err = (X - task.target) * task.ac_map
         error_norm = np.sqrt(np.einsum("ij,ij->i", err, err))

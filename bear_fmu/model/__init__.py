@@ -2,14 +2,16 @@
 
 from .building import BuildingSpec, Zone
 from .discretize import DiscreteStateSpace, zoh
-from .dynamics import BatchStepper, BuildingModel, Stepper
+from .dynamics import BuildingModel
+from .step import Step
+from .stepvector import StepLayout
 from .network import RCNetwork, build_network
 from .occupancy import sensible_heat, sensible_heat_nonlinear
 from .settings import ModelSettings
 from .statespace import StateSpace, build_statespace
 
 __all__ = [
-    "BatchStepper", "BuildingModel", "BuildingSpec", "DiscreteStateSpace", "ModelSettings", "RCNetwork",
-    "StateSpace", "Stepper", "Zone", "build_network", "build_statespace", "sensible_heat",
+    "BuildingModel", "BuildingSpec", "DiscreteStateSpace", "ModelSettings", "RCNetwork",
+    "StateSpace", "Step", "StepLayout", "Zone", "build_network", "build_statespace", "sensible_heat",
     "sensible_heat_nonlinear", "zoh",
 ]

@@ -1,7 +1,8 @@
-"""The BEAR building model stepped in discrete time: one building, or many copies in one array operation.
+"""The BEAR building model: its network, state space and gains, discretised per step size, and `simulate`.
 
 x[k+1] = A_d x[k] + B_d u[k], u = [T_out, T_ground, ghi, Q_1..Q_M], where the occupant heat enters Q
-explicitly except the nominal occupants' term linear in the mean temperature, which lives in A (as BEAR).
+explicitly except the nominal occupants' term linear in the mean temperature, which lives in A (as BEAR);
+`stepper(dt)` gives the one step (`step.Step`) that takes it from step to step.
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ from .discretize import DiscreteStateSpace, zoh
 from .envelope import ENVELOPE_KEY, SCHEDULES_KEY, SOLAR_KEY, EnvelopeModel, build_envelope_model
 from .gains import EnvelopeGains, Schedules, SolarGeometry
 from .network import RCNetwork, build_network
-from .occupancy import LINEAR_T, sensible_heat, sensible_heat_nonlinear
+from .occupancy import sensible_heat
 from .settings import ModelSettings
-from .statespace import N_WEATHER_INPUTS, StateSpace, build_statespace
+from .statespace import StateSpace, build_statespace
+from .step import Step
+from .stepvector import StepLayout
 
 
 @dataclass
@@ -63,9 +66,8 @@ class BuildingModel:
 
         Weather in degC and W/m2; q_air: heat per zone air node (HVAC, other gains, W). Envelope physics adds
         the spec's scheduled lights/equipment (internal_gains) and occupants (people), infiltration and solar;
-        the other physics return q_air alone (their solar and occupants enter through `Stepper.step`).
-        Batched: x (N, n) with t and the weather scalars or (N,) and q_air (N, zones) give (N, n), as
-        `BatchStepper.step` takes Q.
+        the other physics return q_air alone (their solar and occupants enter through `Step.step`).
+        Batched: x (N, n) with t and the weather scalars or (N,) and q_air (N, zones) give (N, n).
         """
         if self._gains is not None:
             return self._gains.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air, internal_gains, people, out)
@@ -125,157 +127,21 @@ class BuildingModel:
             self._discrete[dt] = zoh(self.ss, dt)
         return self._discrete[dt]
 
-    def stepper(self, dt: float | None = None) -> "Stepper":
-        """A fast single-building stepper for step dt."""
-        return Stepper(self, self.discrete(dt))
+    def stepper(self, dt: float | None = None) -> Step:
+        """The one step (`step.Step`, one building or a batch) over dt seconds (default: settings.dt)."""
+        return Step(self, self.discrete(dt))
 
-    def batch_stepper(self, n: int, dt: float | None = None) -> "BatchStepper":
-        """A stepper advancing n copies of this building in one array operation."""
-        return BatchStepper(self, self.discrete(dt), n)
+    @property
+    def layout(self) -> StepLayout:
+        """The layout of the step vector z (`stepvector.StepLayout`)."""
+        if self._gains is not None:
+            return self._gains.layout
+        return StepLayout(n_states=self.n_states, n_zones=self.n_zones)
 
     def occupant_heat(self, x: np.ndarray, activity: float, occupants: np.ndarray | None = None) -> np.ndarray:
         """Per-zone occupant sensible heat in W at state x (BEAR: the mean zone temperature)."""
         n = self.full_occ if occupants is None else np.asarray(occupants, dtype=float)
         return n * sensible_heat(activity, float(np.mean(x[: self.n_zones])))
-
-
-def _transition(model: BuildingModel, d: DiscreteStateSpace, heat_map: np.ndarray | None = None) -> np.ndarray:
-    """F with x' = F z, z = [x, T_out, T_ground, ghi, q_nl, h], h the heat per state node (heat_map None) or
-    the heat vector that heat_map takes to it: the steppers' one matrix.
-
-    The nominal occupants' nonlinear heat enters as one column: B_heat @ n_nom per W/person.
-    """
-    b_heat = d.B_d[:, N_WEATHER_INPUTS:]
-    return np.hstack([d.A_d, d.B_d[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None],
-                      b_heat if heat_map is None else b_heat @ heat_map])
-
-
-class Stepper:
-    """Steps one building: x' = F z with z = [x, T_out, T_ground, ghi, q_nl, Q], buffers preallocated.
-
-    Q holds one heat flow per state node in W (zone air nodes first); a shorter q fills the first nodes.
-    `advance` adds the model's own gains (the envelope physics' schedules, airflows and solar) in the same step.
-    """
-
-    def __init__(self, model: BuildingModel, d: DiscreteStateSpace):
-        n, m = model.n_states, model.n_zones
-        self.n, self.m, self.dt = n, m, d.dt
-        self.full_occ = model.full_occ
-        self.F = _transition(model, d)
-        self._z = np.zeros(self.F.shape[1])
-        # Views made once: slicing in the step would create view objects at every call.
-        self._x = self._z[:n]
-        self._air = self._z[:m]
-        self._heat = self._z[n + 4:]
-        self._heat_air = self._heat[:m]
-        self._occ = np.zeros(m)
-        self._inv_m = 1.0 / m
-        self._gains = model._gains
-        if self._gains is not None:
-            # The envelope's step takes its sources, air-node heat and films, not a heat flow per node:
-            # x' = F_g [x, T_out, T_ground, ghi, q_nl, sources, q_air, films], B_heat @ heat_map folded into F_g.
-            g = self._gains
-            self._F_g = _transition(model, d, g.heat_map)
-            self._z_g = np.zeros(g.size)
-            self._x_g, self._air_g, self._heat_air_g = self._z_g[:n], self._z_g[:m], self._z_g[g.air]
-
-    def _occupant_heat(self, z: np.ndarray, heat_air: np.ndarray, activity: float, t_mean: float,
-                       occupants: np.ndarray | None) -> None:
-        """Write the occupants' heat into z: the nominal occupants' column, or these occupants' heat per zone."""
-        q_nl = sensible_heat_nonlinear(activity, t_mean)
-        if occupants is None:
-            z[self.n + 3] = q_nl
-            return
-        # Occupant heat beyond the nominal: n q_nl + (n - n_nom) c4 Tm, without temporaries.
-        z[self.n + 3] = 0.0
-        occ = self._occ
-        np.subtract(occupants, self.full_occ, out=occ)
-        occ *= LINEAR_T * t_mean
-        heat_air += occ
-        np.multiply(occupants, q_nl, out=occ)
-        heat_air += occ
-
-    def _load(self, z: np.ndarray, z_x: np.ndarray, z_air: np.ndarray, x: np.ndarray, t_out: float,
-              t_ground: float, ghi: float) -> float:
-        """Put the state and weather into step vector z (z_x, z_air: its state and air views); the mean air
-        temperature."""
-        z_x[:] = x
-        n = self.n
-        z[n] = t_out
-        z[n + 1] = t_ground
-        z[n + 2] = ghi
-        return float(z_air.sum()) * self._inv_m
-
-    def step(self, x: np.ndarray, t_out: float, t_ground: float, ghi: float, q: np.ndarray | None = None,
-             activity: float = 120.0, occupants: np.ndarray | None = None,
-             out: np.ndarray | None = None) -> np.ndarray:
-        """Next state after dt: weather in degC and W/m2, q heat per node in W, activity in W/person.
-
-        occupants (people per zone) replaces the nominal full_occ for this step.
-        """
-        z, n = self._z, self.n
-        t_mean = self._load(z, self._x, self._air, x, t_out, t_ground, ghi)
-        heat = self._heat
-        if q is None:
-            heat.fill(0.0)
-        elif len(q) == n:
-            heat[:] = q
-        else:
-            heat.fill(0.0)
-            heat[: len(q)] = q
-        self._occupant_heat(z, self._heat_air, activity, t_mean, occupants)
-        if out is None:
-            return self.F @ z
-        return np.dot(self.F, z, out=out)
-
-    def advance(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float = 0.0,
-                dhi: float = 0.0, q_air: np.ndarray | None = None, activity: float = 120.0,
-                occupants: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,
-                out: np.ndarray | None = None) -> np.ndarray:
-        """Next state after dt from the step starting at t s (since 1 January 00:00), with the model's own gains.
-
-        The same as `step` with q = model.node_heat(t, x, ..., q_air, internal_gains, people) (q_air: heat per
-        zone air node in W), in one matrix product under the envelope physics; the other physics take q_air.
-        """
-        g = self._gains
-        if g is None:
-            return self.step(x, t_out, t_ground, ghi, q_air, activity, occupants, out)
-        z = self._z_g
-        t_mean = self._load(z, self._x_g, self._air_g, x, t_out, t_ground, ghi)
-        g.fill(z, t, dni, dhi, q_air, internal_gains, people)
-        self._occupant_heat(z, self._heat_air_g, activity, t_mean, occupants)
-        if out is None:
-            return self._F_g @ z
-        return np.dot(self._F_g, z, out=out)
-
-
-class BatchStepper:
-    """Steps N copies of one building at once: X (N, n) -> X' (N, n), inputs per copy."""
-
-    def __init__(self, model: BuildingModel, d: DiscreteStateSpace, n_copies: int):
-        if n_copies < 1:
-            raise ValueError(f"a batch needs at least one building, got {n_copies}")
-        n, m = model.n_states, model.n_zones
-        self.n, self.m, self.N, self.dt = n, m, n_copies, d.dt
-        self.FT = np.ascontiguousarray(_transition(model, d).T)
-        self._Z = np.zeros((n_copies, self.FT.shape[0]))
-        self._tm = np.zeros(n_copies)
-
-    def step(self, X: np.ndarray, t_out: np.ndarray | float, t_ground: np.ndarray | float,
-             ghi: np.ndarray | float, Q: np.ndarray | float = 0.0, activity: float = 120.0,
-             out: np.ndarray | None = None) -> np.ndarray:
-        """Next states of all copies: weather per copy (N,) or shared, Q (N, n) heat per node in W."""
-        Z, n, m = self._Z, self.n, self.m
-        Z[:, :n] = X
-        tm = np.mean(Z[:, :m], axis=1, out=self._tm)
-        Z[:, n] = t_out
-        Z[:, n + 1] = t_ground
-        Z[:, n + 2] = ghi
-        Z[:, n + 3] = sensible_heat_nonlinear(activity, tm)
-        Z[:, n + 4:] = Q
-        if out is None:
-            return Z @ self.FT
-        return np.matmul(Z, self.FT, out=out)
 
 
 def simulate(model: BuildingModel, x0: np.ndarray, t_out: np.ndarray, t_ground: np.ndarray, ghi: np.ndarray,
@@ -288,7 +154,7 @@ def simulate(model: BuildingModel, x0: np.ndarray, t_out: np.ndarray, t_ground: 
     """
     k = len(t_out)
     dt = float(model.settings.dt if dt is None else dt)
-    stepper = model.stepper(dt)
+    step = model.stepper(dt)
     act = np.broadcast_to(np.asarray(activity, dtype=float), (k,))
     zero = np.zeros(k)
     dni = zero if dni is None else dni
@@ -297,6 +163,5 @@ def simulate(model: BuildingModel, x0: np.ndarray, t_out: np.ndarray, t_ground: 
     x = np.empty((k + 1, model.n_states))
     x[0] = x0
     for i in range(k):
-        stepper.advance(t0 + i * dt, x[i], t_out[i], t_ground[i], ghi[i], dni[i], dhi[i], heat[i], act[i],
-                        out=x[i + 1])
+        step.step(t0 + i * dt, x[i], t_out[i], t_ground[i], ghi[i], dni[i], dhi[i], heat[i], act[i], out=x[i + 1])
     return x

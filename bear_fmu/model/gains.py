@@ -48,6 +48,8 @@ from scipy import sparse
 from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, decode_array, encode_array, natural_convection,
                        walton, windward_factor)
 from .occupancy import sensible_heat_in_t
+from .step import _column
+from .stepvector import StepLayout
 
 HOUR_S = 3600.0
 KELVIN = 273.15
@@ -207,11 +209,6 @@ class SolarGeometry:
         )
 
 
-def _column(value: float | np.ndarray) -> float | np.ndarray:
-    """A per-copy value as a column (N, 1) to scale rows; a scalar stays a scalar."""
-    return value[:, None] if np.ndim(value) else value
-
-
 def _hour(t: float | np.ndarray, n: int) -> tuple:
     """The row k of an n-hour series repeating over the years that holds t s, and the share of hour k gone."""
     if np.ndim(t) == 0:  # one copy: Python floats cost a fraction of numpy scalars
@@ -233,19 +230,27 @@ def _reorder(keys_have: tuple, keys_want: tuple, what: str) -> np.ndarray:
 
 
 
+def envelope_layout(model: EnvelopeModel, n_zones: int) -> StepLayout:
+    """The step vector's layout of an envelope model of n_zones zones."""
+    return StepLayout(n_states=model.ss.n_states, n_zones=n_zones, opaque_groups=len(model.opaque_groups),
+                      window_groups=len(model.window_groups), n_films=len(model.films.node),
+                      n_links=len(model.radiant.face), envelope=True)
+
+
 class EnvelopeGains:
     """Assembles the heat per state node (W) of an envelope model for a step, of one copy or a batch.
 
-    It works on a step vector z = [x (n) | T_out, T_ground, ghi | q_nl | sources (S) | air heat (m) | film heat
-    (faces)], the layout of `Stepper.advance`: `fill` writes the sources, the heat added at the air nodes and the
-    films' corrections from the state and weather already in z; `heat_map` takes z[n + 4:] to the heat per state,
-    so one matrix takes z to the next state without a vector per node in between.
+    It works on the step vector z of `stepvector.StepLayout` (`layout`): `fill` writes the sources, the airflow
+    term added at the air nodes and the films' corrections from the state, weather and air heat already in z;
+    `heat_map` takes z's heat blocks (`layout.tail`) to the heat per state, so one matrix takes z to the next
+    state without a vector per node in between.
     """
 
     def __init__(self, model: EnvelopeModel, zone_names: list[str], schedules: Schedules | None,
                  solar: SolarGeometry | None):
         m, n = len(zone_names), model.ss.n_states
         self.m, self.n = m, n
+        self.layout = lay = envelope_layout(model, m)
         self.schedules = schedules
         self.solar = solar
         og, wg = len(model.opaque_groups), len(model.window_groups)
@@ -269,18 +274,21 @@ class EnvelopeGains:
                           s.window_beam, s.window_diffuse, s.sky_loss[:, None]])
         self.W_full = np.hstack([base, film_map])
         n_b = base.shape[1]
-        self.src = slice(n + 4, n + 4 + n_b)  # in z
-        self.air = slice(n + 4 + n_b, n + 4 + n_b + m)
-        self._film = slice(n + 4 + n_b + m, n + 4 + n_b + m + n_c)
-        self._radiant = slice(n + 4 + n_b + m + n_c, n + 4 + n_b + m + n_f)
-        self.size = n + 4 + n_b + m + n_f
+        if n_b != lay.sources.stop - lay.sources.start:
+            raise ValueError(f"the envelope's {n_b} source columns do not fit the step layout's {lay.sources}")
+        self.src = lay.sources  # in z
+        self.air = lay.slice("air")
+        self._film = lay.slice("films")
+        self._radiant = lay.slice("links")
+        self.size = lay.size
         self.film_columns = slice(n_b, n_b + n_f)  # of the `sources` vector
         w = model.net.inject @ self.W_full  # per state
-        self.heat_map = np.hstack([w[:, :n_b], np.eye(n, m), w[:, n_b:]])  # z[n + 4:] -> heat per state (W)
+        self.heat_map = np.hstack([w[:, :n_b], np.eye(n, m), w[:, n_b:]])  # z's tail -> heat per state (W)
         self._heat_T = np.ascontiguousarray(self.heat_map.T)
-        self._sun = slice(n + 4 + 3 * m, n + 4 + 3 * m + og + 2 * wg)
-        self._internal = slice(n + 4, n + 4 + 3 * m)
-        self._sky_at = n + 4 + 3 * m + og + 2 * wg
+        self._sun = lay.slice("sun")
+        self._internal = slice(lay.index("convective"), lay.index("sun"))
+        self._sky_at = lay.index("sky")
+        self._w = lay.index("weather")
         self._has_sun = og + wg > 0
         self.f_rad = model.people_radiant_fraction
         self.g_mean = model.infiltration_mean
@@ -292,8 +300,8 @@ class EnvelopeGains:
         rows[np.arange(m), np.arange(m)] = 0.0
         h = np.zeros((m, self.size))
         h[:, :n] = -rows
-        h[:, n], h[:, n + 1] = model.net.b_out[:m], model.net.b_ground[:m]
-        h[:, n + 4:] = self.heat_map[:m]
+        h[:, self._w], h[:, self._w + 1] = model.net.b_out[:m], model.net.b_ground[:m]
+        h[:, lay.tail] = self.heat_map[:m]
         self._H_T = np.ascontiguousarray((h / self.g_air[:, None]).T)
         self._init_films(model, films)
         if schedules is not None:
@@ -356,7 +364,7 @@ class EnvelopeGains:
         self._prefix = self.src.stop
         h = np.zeros((pick.shape[1], self._prefix))
         h[:, :n] = -rows @ net.full_G[np.ix_(massless, states)]
-        h[:, n:n + 2] = rows @ net.full_b[massless]
+        h[:, self._w:self._w + 2] = rows @ net.full_b[massless]
         h[:, self.src] = rows @ self.W_full[massless][:, :self.film_columns.start]
         # A face sees the states of its own part of the building only: a few per cent of h is not zero (below
         # round-off dropped), so in a large building the product is sparse; in a small one a dense product
@@ -406,7 +414,7 @@ class EnvelopeGains:
         self._radiant_heat(z, t_nodes)
         t_face = t_nodes[..., :self._n_films]
         o, i = self._outside, self._inside
-        t_out = _column(z[..., self.n])
+        t_out = _column(z[..., self._w])
         t_air0 = z[..., :self.m]  # the air at the step's start: the films do not see this step's own air heat
         t_across = np.empty_like(t_face)
         t_across[..., o] = t_out
@@ -443,27 +451,26 @@ class EnvelopeGains:
         z[..., self._radiant] = s * (star[..., self._films_air] - t_f)
 
     def step_vector(self, x: np.ndarray, t_out: float | np.ndarray, t_ground: float | np.ndarray,
-                    ghi: float | np.ndarray) -> np.ndarray:
-        """A new step vector z (see the class) holding the state (degC) and the weather; zeros elsewhere."""
+                    ghi: float | np.ndarray, q_air: np.ndarray | None = None) -> np.ndarray:
+        """A new step vector z (see the class) holding the state (degC), the weather and the heat per air node
+        (W); zeros elsewhere."""
         z = np.zeros(np.shape(x)[:-1] + (self.size,))
-        n = self.n
-        z[..., :n] = x
-        z[..., n], z[..., n + 1], z[..., n + 2] = t_out, t_ground, ghi
+        w = self._w
+        z[..., :self.n] = x
+        z[..., w], z[..., w + 1], z[..., w + 2] = t_out, t_ground, ghi
+        if q_air is not None:
+            z[..., self.air] = np.asarray(q_air, dtype=float)[..., :self.m]
         return z
 
     def fill(self, z: np.ndarray, t: float | np.ndarray, dni: float | np.ndarray, dhi: float | np.ndarray,
-             q_air: np.ndarray | None = None, internal_gains: bool = True, people: bool = True) -> None:
-        """Write the sources and the air nodes' heat (q_air, W per zone, and the airflow term) into z, whose
-        state and weather are set, for the step starting at t s; batched z (N, size) with t and the irradiance
-        scalars or (N,)."""
-        m, n = self.m, self.n
+             internal_gains: bool = True, people: bool = True) -> None:
+        """Write the sources, the films' corrections and the airflow term (added to the air nodes' heat) into z,
+        whose state, weather and air heat are set, for the step starting at t s; batched z (N, size) with t and
+        the irradiance scalars or (N,)."""
+        m, w = self.m, self._w
         air = z[..., self.air]
-        if q_air is None:
-            air[...] = 0.0
-        else:
-            air[...] = np.asarray(q_air, dtype=float)[..., :m]
         if self._has_sun:
-            ghi = z[..., n + 2]
+            ghi = z[..., w + 2]
             if self.solar is None:
                 if np.any(dni) or np.any(dhi) or np.any(ghi):
                     raise ValueError("this building has sunlit surfaces but no solar geometry "
@@ -480,7 +487,7 @@ class EnvelopeGains:
             self._film_heat(z, None)
             return
         k = hour[0] if self._shared_hours else _hour(t, self._n_hours)[0]
-        t_air, t_out = z[..., :m], z[..., n]
+        t_air, t_out = z[..., :m], z[..., w]
         src = z[..., self.src]
         if internal_gains:
             z[..., self._internal] = self._gains_h[k]
@@ -538,8 +545,8 @@ class EnvelopeGains:
         """The source vector of state x (n,) at t, and the heat added at the zone air nodes beside it (q_air
         and the airflow term, W per zone); W_full @ the source vector is the heat per full-network node (layout
         in __init__). Batched: x (N, n), t and the weather scalars or (N,), q_air (N, zones) give (N, ...)."""
-        z = self.step_vector(x, t_out, t_ground, ghi)
-        self.fill(z, t, dni, dhi, q_air, internal_gains, people)
+        z = self.step_vector(x, t_out, t_ground, ghi, q_air)
+        self.fill(z, t, dni, dhi, internal_gains, people)
         return np.concatenate([z[..., self.src], z[..., self._film.start:self._radiant.stop]], axis=-1), z[..., self.air]
 
     def node_heat(self, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float, dni: float,
@@ -551,6 +558,6 @@ class EnvelopeGains:
         equipment; people: the scheduled occupants. Batched: x (N, n) with t and the weather scalars or (N,)
         and q_air (N, zones) give (N, n).
         """
-        z = self.step_vector(x, t_out, t_ground, ghi)
-        self.fill(z, t, dni, dhi, q_air, internal_gains, people)
-        return np.matmul(z[..., self.n + 4:], self._heat_T, out=out)
+        z = self.step_vector(x, t_out, t_ground, ghi, q_air)
+        self.fill(z, t, dni, dhi, internal_gains, people)
+        return np.matmul(z[..., self.layout.tail], self._heat_T, out=out)

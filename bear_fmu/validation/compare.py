@@ -39,7 +39,6 @@ import numpy as np
 import pandas as pd
 
 from bear_fmu.model import BuildingModel, BuildingSpec, ModelSettings
-from bear_fmu.model.statespace import N_WEATHER_INPUTS
 from bear_fmu.validation.traces import SITE_COLUMNS, Trace, check_zones
 
 MAX_HEAT_FLOW = 1.0e6  # W per zone: the FMU's static bound of Q_hvac, used as an unlimited max_power
@@ -127,28 +126,19 @@ class NativeStep:
 
     def __init__(self, model: BuildingModel, inputs: pd.DataFrame, step: float, scheduled_gains: bool = True):
         self.model, self.gains = model, scheduled_gains
-        self.envelope = model.settings.physics in SCHEDULED_PHYSICS
         m = model.n_zones
-        self.stepper = model.stepper(step)
-        self.b_heat = model.discrete(step).B_d[:, N_WEATHER_INPUTS:N_WEATHER_INPUTS + m]  # state change per W
+        self.step = model.stepper(step)
+        self.b_heat = self.step.F[:, self.step.layout.slice("air")]  # state change per W at each zone's air node
         self.time = inputs.index.to_numpy(dtype=float)
         self.weather = inputs[list(SITE_INPUTS)].to_numpy(dtype=float)
         self.occupants = inputs[zone_variables("occupants", m)].to_numpy(dtype=float)
         self.q_other = inputs[zone_variables("Q_other", m)].to_numpy(dtype=float)
-        self._unit = np.ones(m)
 
     def free(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(state at the end of step k without HVAC, the share of each zone's HVAC heat its air node takes)."""
         t_out, t_ground, ghi, dni, dhi, activity = self.weather[k]
-        if not self.envelope:
-            return self.stepper.step(x, t_out, t_ground, ghi, self.q_other[k], activity, self.occupants[k]), self._unit
-        m, t = self.model.n_zones, self.time[k]
-        q0 = self.model.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=self.q_other[k],
-                                  internal_gains=self.gains)
-        # node_heat is affine in q_air: its slope at the air nodes is the airflow term's share (gains.py).
-        share = self.model.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=self.q_other[k] + self._unit,
-                                     internal_gains=self.gains)[:m] - q0[:m]
-        return self.stepper.step(x, t_out, t_ground, ghi, q0, activity, self.occupants[k]), share
+        return self.step.response(self.time[k], x, t_out, t_ground, ghi, dni, dhi, self.q_other[k], activity,
+                                  self.occupants[k], internal_gains=self.gains)
 
 
 def ideal_control(model: BuildingModel, trace: Trace, inputs: pd.DataFrame, conditioned: list[str], heating: float,

@@ -8,7 +8,7 @@ by indexing; those arrays are never rebound. The FMI layer checks values and mod
 return an FMI status (0 ok, 3 error) and queue messages in `messages` as (status, category, text).
 
 One step from t to t+h is the native model's
-    x = model.stepper(h).advance(t, x, T_out, T_ground, ghi, dni, dhi, q_air=Q_hvac+Q_other, activity=activity,
+    x = model.stepper(h).step(t, x, T_out, T_ground, ghi, dni, dhi, q_air=Q_hvac+Q_other, activity=activity,
                                  occupants=occupants, internal_gains=scheduled_gains, people=scheduled_occupants)
 (the same as stepping with q = model.node_heat(...) per node) with the inputs held at their value at t and the
 embedded weather sampled at t. Under paper and classic the node heat is Q_hvac+Q_other itself. Under the
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from .layout import Layout, build_layout
-from .model import BuildingModel, BuildingSpec, ModelSettings, Stepper, sensible_heat
+from .model import BuildingModel, BuildingSpec, ModelSettings, Step, sensible_heat
 from .model.boundary import HourlySeries
 
 OK, ERROR = 0, 3  # FMI statuses
@@ -139,7 +139,7 @@ class Slave:
     def _start_model(self, model: BuildingModel) -> None:
         """Use this model from the start values (T_start) on."""
         self.model = model
-        self._steppers: dict[float, Stepper] = {}
+        self._steppers: dict[float, Step] = {}
         self._allocate_state(model.n_states)
         self._set_initial_state()
         self.time = self.start_time
@@ -227,7 +227,7 @@ class Slave:
 
     # ----------------------------------------------------------------------------------- step
 
-    def _stepper(self, h: float) -> Stepper:
+    def _stepper(self, h: float) -> Step:
         """The exact discretisation for step h, cached."""
         stepper = self._steppers.get(h)
         if stepper is None:
@@ -249,8 +249,8 @@ class Slave:
         else:
             t_out, t_ground, ghi, dni, dhi = r[i["T_out"]], r[i["T_ground"]], r[i["ghi"]], r[i["dni"]], r[i["dhi"]]
         np.add(self._q_hvac, self._q_other, out=self._q)
-        self._stepper(h).advance(t, self.x, t_out, t_ground, ghi, dni, dhi, self._q, r[i["activity"]], self._occ,
-                                 self._scheduled_gains, self._scheduled_people, out=self.x)
+        self._stepper(h).step(t, self.x, t_out, t_ground, ghi, dni, dhi, self._q, r[i["activity"]], self._occ,
+                              self._scheduled_gains, self._scheduled_people, out=self.x)
         self.time = t + h
         return self.update_outputs()
 
