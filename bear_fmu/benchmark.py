@@ -22,6 +22,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .model import ModelSettings
+from . import native
+from .native import build_info, c_library
 
 # The original BEAR's OfficeMedium env step on this project's machines, as the issues quote it (us).
 BEAR_STEP_US = 44.0
@@ -97,14 +99,16 @@ def bench_model(models: dict, budget: Budget) -> list[Row]:
         t_out, t_g, ghi, q = _inputs(model, budget.steps, rng)
         x = np.full(model.n_states, 21.0)
         out = np.empty(model.n_states)
+        kinds = [("model step", stepper)] + ([("C step", native.stepper(model, 3600.0, "c"))] if c_library() else [])
+        for metric, step in kinds:
 
-        def run() -> None:
-            y = x
-            for k in range(budget.steps):
-                y = stepper.step(0.0, y, t_out[k], t_g[k], ghi[k], 0.0, 0.0, q[k], 120.0, out=out)
+            def run() -> None:
+                y = x
+                for k in range(budget.steps):
+                    y = step.step(0.0, y, t_out[k], t_g[k], ghi[k], 0.0, 0.0, q[k], 120.0, out=out)
 
-        rows.append(_row("model", f"{name} ({model.n_zones} zones)", "model step", "us",
-                         _timed(run, budget.repeats), 1e6 / budget.steps, budget.bear_us, budget.bear_label))
+            rows.append(_row("model", f"{name} ({model.n_zones} zones)", metric, "us",
+                             _timed(run, budget.repeats), 1e6 / budget.steps, budget.bear_us, budget.bear_label))
         for n in BATCH_SIZES:
             batch = stepper
             X = np.full((n, model.n_states), 21.0)
@@ -297,7 +301,7 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
     from fmu_build import fmu_for
 
     from .energyplus.envelope import load_envelope_building
-    from .env import BearEnv
+    from .env import BearEnv, BearVectorEnv
     from .model import BuildingModel
 
     settings = ModelSettings(physics="envelope")
@@ -306,17 +310,23 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
         spec = load_envelope_building(name, "Hot_Dry", progress=False)
         model = BuildingModel(spec, settings)
         case = f"{name} ({model.n_zones} zones, {model.n_states} states), envelope"
-        stepper = model.stepper(3600.0)
         x, out = np.full(model.n_states, 21.0), np.empty(model.n_states)
         q_air = np.zeros(model.n_zones)
+        kinds = [("model step with node heat", model.stepper(3600.0))]
+        if c_library() is not None:
+            kinds.append(("C step with node heat", native.stepper(model, 3600.0, "c")))
+        for metric, step in kinds:
 
-        def run() -> None:
-            for k in range(budget.steps):
-                stepper.step(3600.0 * (k % 8760), x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air, 120.0, out=out)
+            def run() -> None:
+                for k in range(budget.steps):
+                    step.step(3600.0 * (k % 8760), x, 15.0, 15.0, 300.0, 500.0, 100.0, q_air, 120.0, out=out)
 
-        rows.append(_row("envelope", case, "model step with node heat", "us",
-                         [s * 1e6 / budget.steps for s in _timed(run, budget.repeats)], 1.0, budget.bear_us,
-                         budget.bear_label))
+            rows.append(_row("envelope", case, metric, "us",
+                             [s * 1e6 / budget.steps for s in _timed(run, budget.repeats)], 1.0, budget.bear_us,
+                             budget.bear_label))
+        if c_library() is not None:
+            rows.append(_row("envelope", case, "C step at a new step size (its first step)", "ms",
+                             _new_size_ms(kinds[-1][1], x, budget)))
         env = BearEnv(name, "Hot_Dry", settings, backend="native")
         action = np.zeros(env.action_space.shape, dtype=np.float32)
 
@@ -328,12 +338,42 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
         rows.append(_row("envelope", case, "native env step", "us",
                          [s * 1e6 / budget.steps for s in _timed(run_env, budget.repeats)], 1.0, budget.bear_us,
                          budget.bear_label))
+        for n in ENVELOPE_VECTOR_SIZES:
+            venv = BearVectorEnv(n, spec, "Hot_Dry", settings)
+            actions = np.zeros((n,) + venv.single_action_space.shape, dtype=np.float32)
+            vsteps = max(5, budget.steps // max(1, n // 4))
+
+            def run_vector() -> None:
+                venv.reset(seed=0)
+                for _ in range(vsteps):
+                    venv.step(actions)
+
+            samples = [vsteps * n * model.n_zones / s / 1e6 for s in _timed(run_vector, budget.repeats)]
+            venv.close()
+            rows.append(_row("envelope", case, f"vector env of {n}", "Mzone-steps/s", samples))
         path = fmu_for(spec, "Hot_Dry", settings)
         span = "week" if budget.quick else "year"
         rows.append(_row("envelope", case, f"hourly {span} through simulate_fmu", "s", fmu_year_s(path, budget)))
         rows.append(_row("envelope", case, "FMPy step, all inputs set, all outputs read", "us",
                          fmu_step_us(path, budget), 1.0, budget.bear_us, budget.bear_label))
     return rows
+
+
+ENVELOPE_VECTOR_SIZES = (1024,)
+NEW_SIZES = 20  # step sizes, none of them held, each timed at its first step
+
+
+def _new_size_ms(step, x: np.ndarray, budget: Budget) -> list[float]:
+    """ms of the C step's first step at each of NEW_SIZES step sizes it has not seen (it makes their
+    discretisation then: the cost a variable-step master pays at every new size)."""
+    out = np.empty_like(x)
+    samples = []
+    for k in range(NEW_SIZES):
+        dt = 1000.0 + 7.25 * k + 1e-3 * budget.repeats  # none of them held, none seen before
+        t0 = time.perf_counter()
+        step.kernel.step(dt, step.m, 0.0, x, 15.0, 15.0, 300.0, 500.0, 100.0, None, 120.0, None, True, True, out)
+        samples.append((time.perf_counter() - t0) * 1e3)
+    return samples
 
 
 def add_energyplus_ratios(rows: list[Row]) -> None:
@@ -410,14 +450,15 @@ def environment_info() -> dict:
         except metadata.PackageNotFoundError:
             versions[pkg] = None
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform(), "packages": versions}
+            "platform": platform.platform(), "packages": versions, "c_step": build_info()}
 
 
 def to_markdown(rows: list[Row], info: dict, quick: bool) -> str:
     """The speed table as Markdown, one table per section."""
     lines = ["# Speed table", "",
              f"Measured by `python validation/benchmark.py{' --quick' if quick else ''}` in one run on "
-             f"{info['cpu']} ({info['cores']} cores), Python {info['python']}. "
+             f"{info['cpu']} ({info['cores']} cores), Python {info['python']}, the C step's library built by "
+             f"{info.get('c_step', 'nothing')}. "
              "Median over repeats, spread = half the range. Ratios > 1 mean faster than the baseline named "
              "(for the scaling rows: cost relative to the smallest building).", ""]
     if quick:

@@ -9,6 +9,7 @@ import pandas as pd
 
 from .model import BuildingModel, BuildingSpec, ModelSettings
 from .model.dynamics import simulate
+from .native import stepper
 from .weather import Weather, bear_inputs, resample_hourly
 
 YEAR_START = pd.Timestamp("2001-01-01 00:00")  # a non-leap year: BEAR's TMY3 calendar
@@ -56,7 +57,7 @@ def run_native(building: BuildingSpec, weather: Weather, settings: ModelSettings
     x0 = np.full(model.n_states, float(np.mean(settings.per_zone("target", model.n_zones, 22.0))))
     dni, dhi = (resample_hourly(weather.data[c].to_numpy(dtype=float), dt)[window] for c in ("dni", "dhi"))
     x = simulate(model, x0, series["T_out"][window], series["T_ground"][window], series["ghi"][window],
-                 q, settings.activity, dt, t0=first * dt, dni=dni, dhi=dhi)
+                 q, settings.activity, dt, t0=first * dt, dni=dni, dhi=dhi, step=stepper(model, dt))
     times = YEAR_START + pd.to_timedelta(period.start_s + dt * np.arange(steps + 1), unit="s")
     frame = pd.DataFrame(x[:, : model.n_zones], columns=[f"T[{n}]" for n in model.zone_names])
     # The weather of the last row is that of the step after the period, where the series has it.

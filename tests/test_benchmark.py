@@ -25,13 +25,17 @@ def test_quick_benchmark_produces_every_row(tmp_path):
         for metric in ("native env step", "fmu env step", *(f"vector env of {n}, per env step"
                                                              for n in benchmark.VECTOR_SIZES)):
             assert ("env", case, metric) in keys
+        assert ("model", case, "C step") in keys
         envelope = [r for r in rows if r["section"] == "envelope" and r["case"].startswith(f"{building} ")]
-        assert {r["metric"] for r in envelope} == {"model step with node heat", "native env step",
+        assert {r["metric"] for r in envelope} == {"model step with node heat", "C step with node heat",
+                                                  "C step at a new step size (its first step)", "native env step",
+                                                  *(f"vector env of {n}" for n in benchmark.ENVELOPE_VECTOR_SIZES),
                                                   "hourly week through simulate_fmu",
                                                   "FMPy step, all inputs set, all outputs read"}
     for n in benchmark.SCALING_ZONES:
         assert ("scaling", f"grid, {n} zones", "model step") in keys
         assert ("scaling", f"grid, {n} zones", "FMU step (pythonfmu)") in keys
+    assert data["environment"]["c_step"].endswith("SSE2 (the x86-64 baseline)")  # nothing beyond the baseline
     assert any(r["section"] == "memory" for r in rows)
     assert all(r["median"] > 0 or r["section"] == "memory" for r in rows)
     # Step rows carry their ratio to the original BEAR's step; the Markdown shows the same figures.

@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..env.rewards import L2Reward
+from ..native import stepper
 
 
 class MPCController:
@@ -39,7 +40,7 @@ class MPCController:
                              "FMU shows the zone temperatures only): use backend='native' for envelope physics")
         self.horizon, self.solver = int(horizon), solver
         m, n = task.n_zones, task.model.n_states
-        self._step = task.model.stepper(task.settings.dt)
+        self._step = stepper(task.model, task.settings.dt)
         a_d = task.model.discrete(task.settings.dt).A_d
         self._A_T = np.ascontiguousarray(a_d.T)
         heat = self._step.F[:, self._step.layout.slice("air")]  # the next state per W at each zone's air node

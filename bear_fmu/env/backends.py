@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..model import BuildingModel
+from ..native import stepper
 
 if TYPE_CHECKING:
     from .task import BuildingTask
@@ -47,7 +48,7 @@ class NativeBackend(Backend):
 
     def __init__(self, model: BuildingModel, dt: float):
         n, m = model.n_states, model.n_zones
-        self._stepper = model.stepper(dt)
+        self._stepper = stepper(model, dt)
         self._states = (np.zeros(n), np.zeros(n))
         self._zones = (self._states[0][:m], self._states[1][:m])
         self._i = 0

@@ -19,6 +19,7 @@ from gymnasium import spaces
 from ..model import BuildingModel, BuildingSpec, ModelSettings
 from ..model.occupancy import sensible_heat, sensible_heat_nonlinear
 from ..model.statespace import N_WEATHER_INPUTS
+from ..native import stepper
 from ..simulation import YEAR_START
 from ..weather import Weather, bear_inputs, read_epw, resample_hourly, resolve_weather
 from .rewards import L2Reward, RewardFunction
@@ -238,7 +239,7 @@ def envelope_state_bounds(task: "BuildingTask") -> tuple[np.ndarray, np.ndarray]
     Its state-dependent gains (occupants, airflows) leave no invariant box as simple as `state_bounds`'s:
     this one is empirical, the extreme commands giving the extreme temperatures of a near-monotone network.
     """
-    step = task.model.stepper(task.settings.dt)
+    step = stepper(task.model, task.settings.dt)
     x = np.tile(task.x0, (2, 1))
     q_air = np.stack([task.q_scale, -task.q_scale])
     lo, hi = x[0].copy(), x[0].copy()
@@ -442,7 +443,7 @@ class BuildingTask:
         if not self.warmup_days:
             return x0
         m = self.n_zones
-        step = self.model.stepper(self.settings.dt)
+        step = stepper(self.model, self.settings.dt)
         per_day = max(1, int(round(_DAY_S / self.settings.dt)))
         x = x0.copy()
         for _ in range(self.warmup_days):

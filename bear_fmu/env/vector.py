@@ -12,6 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..model import ModelSettings
+from ..native import stepper
 from .rewards import RewardFunction, Transition
 from .task import ActionType, BuildingSource, BuildingTask, EpisodeWindow, WeatherSource
 
@@ -103,7 +104,7 @@ class BearVectorEnv(VectorEnv):
                                  for t in self.tasks])
         m, n_states = task.n_zones, task.model.n_states
         self._m, self._dt = m, dt
-        self._stepper = task.model.stepper(dt)
+        self._stepper = stepper(task.model, dt)
         self._X = np.zeros((n, n_states))
         self._X_next = np.zeros((n, n_states))
         self._Q = np.zeros((n, m))

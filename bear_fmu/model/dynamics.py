@@ -146,15 +146,18 @@ class BuildingModel:
 
 def simulate(model: BuildingModel, x0: np.ndarray, t_out: np.ndarray, t_ground: np.ndarray, ghi: np.ndarray,
              q: np.ndarray | None = None, activity: np.ndarray | float = 120.0, dt: float | None = None, *,
-             t0: float = 0.0, dni: np.ndarray | None = None, dhi: np.ndarray | None = None) -> np.ndarray:
+             t0: float = 0.0, dni: np.ndarray | None = None, dhi: np.ndarray | None = None,
+             step: Step | None = None) -> np.ndarray:
     """States (K+1, n) over K steps of dt seconds from t0 (s since 1 January 00:00).
 
     Per-step weather in degC and W/m2 (dni, dhi: zero if not given), q (K, zones) heat on the zone air nodes
     in W (HVAC, other gains); the envelope physics adds its scheduled gains and solar through node_heat.
+    step: the step to take (its dt wins; default model.stepper(dt), e.g. bear_fmu.native's C step instead).
     """
     k = len(t_out)
     dt = float(model.settings.dt if dt is None else dt)
-    step = model.stepper(dt)
+    step = model.stepper(dt) if step is None else step
+    dt = step.dt
     act = np.broadcast_to(np.asarray(activity, dtype=float), (k,))
     zero = np.zeros(k)
     dni = zero if dni is None else dni

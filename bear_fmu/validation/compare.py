@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 
 from bear_fmu.model import BuildingModel, BuildingSpec, ModelSettings
+from bear_fmu.native import stepper
 from bear_fmu.validation.traces import SITE_COLUMNS, Trace, check_zones
 
 MAX_HEAT_FLOW = 1.0e6  # W per zone: the FMU's static bound of Q_hvac, used as an unlimited max_power
@@ -127,7 +128,7 @@ class NativeStep:
     def __init__(self, model: BuildingModel, inputs: pd.DataFrame, step: float, scheduled_gains: bool = True):
         self.model, self.gains = model, scheduled_gains
         m = model.n_zones
-        self.step = model.stepper(step)
+        self.step = stepper(model, step)
         self.b_heat = self.step.F[:, self.step.layout.slice("air")]  # state change per W at each zone's air node
         self.time = inputs.index.to_numpy(dtype=float)
         self.weather = inputs[list(SITE_INPUTS)].to_numpy(dtype=float)

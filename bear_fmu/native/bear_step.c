@@ -1,0 +1,1087 @@
+/* The one step of a bear-fmu building model in portable C: see bear_step.h.
+ *
+ * The readable reference is the numpy code this mirrors, operation for operation where the order of floating
+ * point operations matters: bear_fmu/model/step.py (Step.vector, Step._occupant_heat) and
+ * bear_fmu/model/gains.py (EnvelopeGains.fill, _film_heat, _radiant_heat, _people_in_hour). Parity tests
+ * (tests/test_cstep.py) hold the two together.
+ */
+#include "bear_step.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define NAME_BYTES 24
+#define HEAD_BYTES 16
+#define ENTRY_BYTES 48
+#define HOUR_S 3600.0
+#define KELVIN 273.15
+#define RADIANT_LO (-30.0) /* degC: gains.RADIANT_RANGE */
+#define RADIANT_HI 150.0
+#define H_CONV_MIN 0.1 /* W/m2K: envelope.H_CONV_MIN */
+#define MODAL_CACHE 32 /* step sizes whose modal factors are kept (recomputing one costs n exponentials) */
+#define PADE_CACHE 4   /* step sizes whose Pade F is kept */
+#define BLOCK 8        /* copies of a batch sharing each pass over F (their vectors fit in L1 beside a column) */
+
+/* occupancy.py: EnergyPlus's sensible heat polynomial */
+#define C1 6.461927
+#define C2 0.946892
+#define C3 0.0000255737
+#define C4 7.139322
+#define C5 (-0.0627909)
+#define C6 0.0000589172
+#define C7 (-0.19855)
+#define C8 0.000940018
+#define C9 (-0.00000149532)
+
+typedef struct {
+    double dt;
+    double *a; /* modal: exp(lambda dt) then phi (2n); Pade: F (n x size) */
+    unsigned long used;
+} cached;
+
+struct bear_model {
+    char error[512];
+    const unsigned char *block;
+    size_t block_size;
+    int count;
+    int n, m, size, physics, n_held;
+    int wide, tail; /* the compact step vector [x, weather, q_nl, heat per node] has wide = 2n + 4 entries; tail =
+                     * size - n - 4 heat entries of z map to its last n through the heat map */
+    const int32_t *heat_indptr, *heat_indices;
+    const double *heat_data;
+    int off[BEAR_N_BLOCKS], len[BEAR_N_BLOCKS];
+    const double *full_occ, *A, *Bc, *spread, *held_dt, *held_F;
+    const double *lam, *V, *Vinv, *Q;
+    /* envelope */
+    int envelope, has_sun, has_solar, has_sched, shared_hours;
+    int solar_hours, n_sun;
+    const double *sun_h;
+    int n_rows, prefix;
+    const int32_t *face_indptr, *face_indices;
+    const double *face_data;
+    int n_c, n_in, n_r, n_stars;
+    const int32_t *films_air;
+    const double *film_area, *film_nominal, *film_g, *walton, *link_area, *link_eps, *link_hr, *star_g;
+    const double *film_eps, *film_hr, *forced;
+    const double *g_air, *H;
+    int n_hours;
+    const double *gains_h, *occupants_h, *activity_h, *people_poly, *f_rad, *sky_h, *dg_h, *share_h;
+    unsigned char *occupied;
+    double *f_conv;
+    int n_vent;
+    const int32_t *vent_zone;
+    const double *vent_limits, *vent_g, *vent_discharge, *vent_stack;
+    /* the products' matrices transposed (column j of F contiguous), so that x' = F z is a sum of scaled columns
+     * that vectorises and skips z's zeros (nights, no occupants) */
+    double *held_FT, *Vinv_T, *Q_T, *V_T;
+    /* workspace */
+    double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *y1, *y2, *y3;
+    cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE];
+    unsigned long clock;
+};
+
+static int fail(bear_model *md, const char *fmt, ...)
+{
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(md->error, sizeof md->error, fmt, args);
+    va_end(args);
+    return 1;
+}
+
+static uint32_t read_u32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static uint64_t read_u64(const unsigned char *p)
+{
+    return (uint64_t)read_u32(p) | (uint64_t)read_u32(p + 4) << 32;
+}
+
+/* The entry `name` of type kind (0 float64, 1 int32) with rows x cols elements (-1: any); NULL if absent. A
+ * present entry of the wrong type or shape, or outside the block, sets the error and *bad. */
+static const void *entry(bear_model *md, const char *name, uint32_t kind, long rows, long cols, int *bad)
+{
+    for (int i = 0; i < md->count; i++) {
+        const unsigned char *e = md->block + HEAD_BYTES + (size_t)i * ENTRY_BYTES;
+        if (strncmp((const char *)e, name, NAME_BYTES) != 0)
+            continue;
+        uint32_t type = read_u32(e + 24), r = read_u32(e + 28), c = read_u32(e + 32);
+        uint64_t offset = read_u64(e + 40), bytes = (uint64_t)r * c * (type == 0 ? 8u : 4u);
+        if (type != kind || (rows >= 0 && (long)r != rows) || (cols >= 0 && (long)c != cols)) {
+            *bad = fail(md, "data block entry '%s' is %s %ux%u, expected %s %ldx%ld", name,
+                        type == 0 ? "float64" : "int32", r, c, kind == 0 ? "float64" : "int32", rows, cols);
+            return NULL;
+        }
+        if (offset % 8 != 0 || offset > md->block_size || bytes > md->block_size - offset) {
+            *bad = fail(md, "data block entry '%s' lies outside the block", name);
+            return NULL;
+        }
+        return md->block + offset;
+    }
+    return NULL;
+}
+
+static const void *required(bear_model *md, const char *name, uint32_t kind, long rows, long cols, int *bad)
+{
+    const void *p = entry(md, name, kind, rows, cols, bad);
+    if (p == NULL && !*bad)
+        *bad = fail(md, "data block lacks entry '%s'", name);
+    return p;
+}
+
+static long entry_rows(bear_model *md, const char *name)
+{
+    for (int i = 0; i < md->count; i++) {
+        const unsigned char *e = md->block + HEAD_BYTES + (size_t)i * ENTRY_BYTES;
+        if (strncmp((const char *)e, name, NAME_BYTES) == 0)
+            return (long)read_u32(e + 28);
+    }
+    return -1;
+}
+
+static double *alloc(size_t count, int *bad)
+{
+    double *p = calloc(count ? count : 1, sizeof(double));
+    if (p == NULL)
+        *bad = 1;
+    return p;
+}
+
+/* t (cols x rows) = a (rows x cols) transposed, row-major. */
+static void transpose(const double *a, double *t, int rows, int cols)
+{
+    for (int i = 0; i < rows; i++)
+        for (int j = 0; j < cols; j++)
+            t[(size_t)j * rows + i] = a[(size_t)i * cols + j];
+}
+
+static int open_envelope(bear_model *md)
+{
+    int bad = 0, n = md->n, m = md->m, size = md->size;
+    const int32_t *flags = required(md, "flags", 1, 4, 1, &bad);
+    if (bad)
+        return 1;
+    md->has_sun = flags[0], md->has_solar = flags[1], md->has_sched = flags[2], md->shared_hours = flags[3];
+    md->n_sun = md->len[BEAR_BLOCK_SUN];
+    if (md->has_solar) {
+        long rows = entry_rows(md, "sun_h");
+        md->solar_hours = (int)(rows / 4);
+        md->sun_h = required(md, "sun_h", 0, 4L * md->solar_hours, md->n_sun, &bad);
+        if (!bad && md->solar_hours < 1)
+            return fail(md, "data block: no solar hours");
+    }
+    md->n_c = md->len[BEAR_BLOCK_FILMS];
+    md->n_r = md->len[BEAR_BLOCK_LINKS];
+    const int32_t *n_in = required(md, "film_n_in", 1, 1, 1, &bad);
+    const int32_t *prefix = required(md, "face_prefix", 1, 1, 1, &bad);
+    if (bad)
+        return 1;
+    md->n_in = n_in[0];
+    md->prefix = prefix[0];
+    md->n_rows = (int)entry_rows(md, "face_indptr") - 1;
+    md->n_stars = md->n_rows - md->n_c;
+    if (md->n_in < 0 || md->n_in > md->n_c || md->n_r != md->n_in || md->prefix < 0 || md->prefix > size
+        || md->n_stars < 0 || (md->n_in > 0 && md->n_stars != m))
+        return fail(md, "data block: inconsistent films (%d faces, %d inside, %d links, %d stars)", md->n_c,
+                    md->n_in, md->n_r, md->n_stars);
+    md->face_indptr = required(md, "face_indptr", 1, md->n_rows + 1, 1, &bad);
+    if (bad)
+        return 1;
+    long nnz = md->face_indptr[md->n_rows];
+    md->face_indices = required(md, "face_indices", 1, nnz, 1, &bad);
+    md->face_data = required(md, "face_data", 0, nnz, 1, &bad);
+    if (bad)
+        return 1;
+    for (int r = 0; r < md->n_rows; r++)
+        if (md->face_indptr[r] > md->face_indptr[r + 1] || md->face_indptr[r] < 0)
+            return fail(md, "data block: face rows out of order");
+    for (long k = 0; k < nnz; k++)
+        if (md->face_indices[k] < 0 || md->face_indices[k] >= md->prefix)
+            return fail(md, "data block: face column %d out of range", md->face_indices[k]);
+    md->films_air = required(md, "films_air", 1, md->n_in, 1, &bad);
+    md->film_area = required(md, "film_area", 0, md->n_c, 1, &bad);
+    md->film_nominal = required(md, "film_nominal", 0, md->n_c, 1, &bad);
+    md->film_g = required(md, "film_g", 0, md->n_c, 1, &bad);
+    md->walton = required(md, "walton", 0, 3, md->n_c, &bad);
+    md->link_area = required(md, "link_area", 0, md->n_r, 1, &bad);
+    md->link_eps = required(md, "link_eps", 0, md->n_r, 1, &bad);
+    md->link_hr = required(md, "link_hr", 0, md->n_r, 1, &bad);
+    md->star_g = required(md, "star_g", 0, md->n_stars, 1, &bad);
+    md->g_air = required(md, "g_air", 0, m, 1, &bad);
+    md->H = required(md, "H", 0, m, size, &bad);
+    if (bad)
+        return 1;
+    for (int i = 0; i < md->n_in; i++)
+        if (md->films_air[i] < 0 || md->films_air[i] >= m)
+            return fail(md, "data block: face %d faces zone %d of %d", i, md->films_air[i], m);
+    int n_out = md->n_c - md->n_in;
+    if (md->has_sched) {
+        md->n_hours = (int)entry_rows(md, "gains_h");
+        if (md->n_hours < 1)
+            return fail(md, "data block lacks entry 'gains_h'");
+        int h = md->n_hours;
+        md->gains_h = required(md, "gains_h", 0, h, 3L * m, &bad);
+        md->occupants_h = required(md, "occupants_h", 0, h, m, &bad);
+        md->activity_h = required(md, "activity_h", 0, h, m, &bad);
+        md->people_poly = required(md, "people_poly", 0, h, 3L * m, &bad);
+        md->f_rad = required(md, "f_rad", 0, m, 1, &bad);
+        md->sky_h = required(md, "sky_h", 0, h, 1, &bad);
+        md->dg_h = required(md, "dg_h", 0, h, m, &bad);
+        md->share_h = required(md, "share_h", 0, h, m, &bad);
+        if (n_out > 0) {
+            md->film_eps = required(md, "film_eps", 0, n_out, 1, &bad);
+            md->film_hr = required(md, "film_hr", 0, n_out, 1, &bad);
+            md->forced = required(md, "forced", 0, h, n_out, &bad);
+        }
+        md->n_vent = (int)entry_rows(md, "vent_zone");
+        if (md->n_vent > 0) {
+            md->vent_zone = required(md, "vent_zone", 1, md->n_vent, 1, &bad);
+            md->vent_limits = required(md, "vent_limits", 0, 5, md->n_vent, &bad);
+            md->vent_g = required(md, "vent_g", 0, h, md->n_vent, &bad);
+            md->vent_discharge = required(md, "vent_discharge", 0, md->n_vent, 1, &bad);
+            md->vent_stack = entry(md, "vent_stack", 0, h, md->n_vent, &bad);
+            if (!bad)
+                for (int v = 0; v < md->n_vent; v++)
+                    if (md->vent_zone[v] < 0 || md->vent_zone[v] >= m)
+                        return fail(md, "data block: ventilation %d in zone %d of %d", v, md->vent_zone[v], m);
+        } else {
+            md->n_vent = 0;
+        }
+        if (bad)
+            return 1;
+        if (md->shared_hours && md->solar_hours != md->n_hours)
+            return fail(md, "data block: shared hours of unequal length");
+        md->occupied = malloc((size_t)h);
+        md->f_conv = alloc((size_t)m, &bad);
+        if (md->occupied == NULL || bad)
+            return fail(md, "out of memory");
+        for (int k = 0; k < h; k++) {
+            md->occupied[k] = 0;
+            for (int i = 0; i < m; i++)
+                if (md->occupants_h[(size_t)k * m + i] != 0.0)
+                    md->occupied[k] = 1;
+        }
+        for (int i = 0; i < m; i++)
+            md->f_conv[i] = 1.0 - md->f_rad[i];
+    } else if (n_out > 0) {
+        return fail(md, "data block: exterior films need the schedules' wind");
+    }
+    md->t_nodes = alloc((size_t)md->n_rows, &bad);
+    md->s = alloc((size_t)md->n_c, &bad);
+    md->across = alloc((size_t)md->n_c, &bad);
+    (void)n;
+    return bad ? fail(md, "out of memory") : 0;
+}
+
+bear_model *bear_open(const void *block, size_t size, char *error, size_t error_size)
+{
+    bear_model *md = calloc(1, sizeof *md);
+    if (md == NULL) {
+        if (error && error_size)
+            snprintf(error, error_size, "out of memory");
+        return NULL;
+    }
+    md->block = block;
+    md->block_size = size;
+    int bad = 0;
+    if (block == NULL || size < HEAD_BYTES || memcmp(block, "BEARBLK", 7) != 0) {
+        bad = fail(md, "not a bear-fmu data block");
+    } else if ((uintptr_t)block % 8 != 0) {
+        bad = fail(md, "the data block must start at an 8-byte boundary");
+    } else if (read_u32(md->block + 8) != BEAR_BLOCK_VERSION) {
+        bad = fail(md, "data block version %u, this step reads version %d", read_u32(md->block + 8),
+                   BEAR_BLOCK_VERSION);
+    } else {
+        md->count = (int)read_u32(md->block + 12);
+        if ((size - HEAD_BYTES) / ENTRY_BYTES < (size_t)md->count)
+            bad = fail(md, "data block truncated (%d entries)", md->count);
+    }
+    const int32_t *dims = bad ? NULL : required(md, "dims", 1, 5, 1, &bad);
+    const int32_t *layout = bad ? NULL : required(md, "layout", 1, BEAR_N_BLOCKS, 2, &bad);
+    if (!bad) {
+        md->n = dims[0], md->m = dims[1], md->size = dims[2], md->physics = dims[3], md->n_held = dims[4];
+        int at = 0;
+        for (int b = 0; b < BEAR_N_BLOCKS; b++) {
+            md->off[b] = layout[2 * b], md->len[b] = layout[2 * b + 1];
+            if (md->off[b] != at || md->len[b] < 0)
+                bad = fail(md, "data block: step vector block %d out of order", b);
+            at += md->len[b];
+        }
+        if (!bad && (md->n < 1 || md->m < 1 || md->m > md->n || at != md->size || md->len[BEAR_BLOCK_STATE] != md->n
+                     || md->len[BEAR_BLOCK_AIR] != md->m || md->len[BEAR_BLOCK_WEATHER] != 3
+                     || md->len[BEAR_BLOCK_OCCUPANTS] != 1 || md->physics < BEAR_CLASSIC
+                     || md->physics > BEAR_ENVELOPE || md->n_held < 0))
+            bad = fail(md, "data block: inconsistent sizes (n %d, m %d, size %d)", md->n, md->m, md->size);
+    }
+    if (!bad) {
+        int n = md->n, m = md->m, cols = n + 4;
+        md->wide = 2 * n + 4;
+        md->tail = md->size - n - 4;
+        md->full_occ = required(md, "full_occ", 0, m, 1, &bad);
+        md->A = required(md, "A", 0, n, n, &bad);
+        md->Bc = required(md, "Bc", 0, n, cols, &bad);
+        md->spread = required(md, "spread", 0, n, m, &bad);
+        if (md->n_held > 0) {
+            md->held_dt = required(md, "held_dt", 0, md->n_held, 1, &bad);
+            md->held_F = required(md, "held_F", 0, (long)md->n_held * n, md->wide, &bad);
+        }
+        md->heat_indptr = required(md, "heat_indptr", 1, n + 1, 1, &bad);
+        if (!bad) {
+            long nnz = md->heat_indptr[n];
+            md->heat_indices = required(md, "heat_indices", 1, nnz, 1, &bad);
+            md->heat_data = required(md, "heat_data", 0, nnz, 1, &bad);
+            for (int r = 0; r < n && !bad; r++)
+                if (md->heat_indptr[r] < 0 || md->heat_indptr[r] > md->heat_indptr[r + 1])
+                    bad = fail(md, "data block: heat map rows out of order");
+            for (long k = 0; k < nnz && !bad; k++)
+                if (md->heat_indices[k] < 0 || md->heat_indices[k] >= md->tail)
+                    bad = fail(md, "data block: heat map column %d out of range", md->heat_indices[k]);
+        }
+        md->lam = entry(md, "modal_lambda", 0, n, 1, &bad);
+        if (md->lam != NULL) {
+            md->V = required(md, "modal_V", 0, n, n, &bad);
+            md->Vinv = required(md, "modal_Vinv", 0, n, n, &bad);
+            md->Q = required(md, "modal_Q", 0, n, cols, &bad);
+        }
+        md->envelope = md->physics == BEAR_ENVELOPE;
+        if (!bad && md->envelope)
+            bad = open_envelope(md);
+        else if (!bad && md->size != n + 4 + m)
+            bad = fail(md, "data block: a %s step vector has %d entries, not %d",
+                       md->physics == BEAR_CLASSIC ? "classic" : "paper", md->size, n + 4 + m);
+    }
+    if (!bad) {
+        int n = md->n, cols = n + 4, wide = md->wide;
+        if (md->n_held > 0 && (md->held_FT = alloc((size_t)md->n_held * n * wide, &bad)) != NULL)
+            for (int h = 0; h < md->n_held; h++)
+                transpose(md->held_F + (size_t)h * n * wide, md->held_FT + (size_t)h * n * wide, n, wide);
+        if (md->lam != NULL) {
+            if ((md->Vinv_T = alloc((size_t)n * n, &bad)) != NULL)
+                transpose(md->Vinv, md->Vinv_T, n, n);
+            if ((md->V_T = alloc((size_t)n * n, &bad)) != NULL)
+                transpose(md->V, md->V_T, n, n);
+            if ((md->Q_T = alloc((size_t)n * cols, &bad)) != NULL)
+                transpose(md->Q, md->Q_T, n, cols);
+        }
+        md->z = alloc((size_t)md->size, &bad);
+        md->zc = alloc((size_t)BLOCK * md->wide, &bad);
+        md->zone_a = alloc((size_t)md->m, &bad);
+        md->zone_b = alloc((size_t)md->m, &bad);
+        md->zone_c = alloc((size_t)md->m, &bad);
+        md->y1 = alloc((size_t)BLOCK * md->n, &bad);
+        md->y2 = alloc((size_t)BLOCK * md->n, &bad);
+        md->y3 = alloc((size_t)BLOCK * md->n, &bad);
+        if (bad)
+            fail(md, "out of memory");
+    }
+    if (bad) {
+        if (error && error_size)
+            snprintf(error, error_size, "%s", md->error);
+        bear_close(md);
+        return NULL;
+    }
+    return md;
+}
+
+void bear_close(bear_model *md)
+{
+    if (md == NULL)
+        return;
+    for (int i = 0; i < MODAL_CACHE; i++)
+        free(md->modal_cache[i].a);
+    for (int i = 0; i < PADE_CACHE; i++)
+        free(md->pade_cache[i].a);
+    free(md->occupied);
+    free(md->f_conv);
+    free(md->t_nodes);
+    free(md->s);
+    free(md->across);
+    free(md->z);
+    free(md->zc);
+    free(md->zone_a);
+    free(md->zone_b);
+    free(md->zone_c);
+    free(md->y1);
+    free(md->y2);
+    free(md->y3);
+    free(md->held_FT);
+    free(md->Vinv_T);
+    free(md->V_T);
+    free(md->Q_T);
+    free(md);
+}
+
+const char *bear_error(const bear_model *md) { return md ? md->error : "no model"; }
+int bear_n_states(const bear_model *md) { return md->n; }
+int bear_n_zones(const bear_model *md) { return md->m; }
+int bear_size(const bear_model *md) { return md->size; }
+int bear_physics(const bear_model *md) { return md->physics; }
+const double *bear_spread(const bear_model *md) { return md->spread; }
+
+#if defined(__VERSION__)
+#define BEAR_COMPILER __VERSION__
+#else
+#define BEAR_COMPILER "an unnamed compiler"
+#endif
+#if defined(__OPTIMIZE__)
+#define BEAR_OPTIMISED "optimised"
+#else
+#define BEAR_OPTIMISED "not optimised"
+#endif
+#if defined(__AVX512F__)
+#define BEAR_ISA "AVX-512"
+#elif defined(__AVX2__)
+#define BEAR_ISA "AVX2"
+#elif defined(__AVX__)
+#define BEAR_ISA "AVX"
+#elif defined(__SSE2__) || defined(_M_X64)
+#define BEAR_ISA "SSE2 (the x86-64 baseline)"
+#else
+#define BEAR_ISA "no x86 vector instructions"
+#endif
+
+const char *bear_build_info(void) { return "compiler " BEAR_COMPILER ", " BEAR_OPTIMISED ", " BEAR_ISA; }
+
+static double sensible_heat_nonlinear(double m, double t)
+{
+    return C1 + C2 * m + C3 * m * m + t * (C5 * m + C6 * m * m) + t * t * (C7 + C8 * m + C9 * m * m);
+}
+
+double bear_sensible_heat(double activity, double t) { return sensible_heat_nonlinear(activity, t) + C4 * t; }
+
+/* gains._hour: the row of an n-hour series repeating over the years that holds t s, and the share of it gone
+ * (Python's float modulo, which takes the divisor's sign). */
+static int hour_of(double t, int n, double *share)
+{
+    double h = fmod(t / HOUR_S, (double)n);
+    if (h != 0.0 && h < 0.0)
+        h += (double)n;
+    long k = (long)h;
+    *share = h - (double)k;
+    return (int)(k % n);
+}
+
+/* sum_j a[j] x[j] in four running sums (one would serialise the additions). */
+static double dot(const double *a, const double *x, int count)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int j = 0;
+    for (; j + 4 <= count; j += 4) {
+        s0 += a[j] * x[j];
+        s1 += a[j + 1] * x[j + 1];
+        s2 += a[j + 2] * x[j + 2];
+        s3 += a[j + 3] * x[j + 3];
+    }
+    for (; j < count; j++)
+        s0 += a[j] * x[j];
+    return (s0 + s1) + (s2 + s3);
+}
+
+static double clip(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* gains._radiant_heat: the inside long-wave links' corrections from the faces' and stars' temperatures. */
+static void radiant_heat(bear_model *md, double *z)
+{
+    const double *t_nodes = md->t_nodes, *star0 = md->t_nodes + md->n_c;
+    double *num = md->zone_a, *den = md->zone_b, *s = md->s;
+    for (int a = 0; a < md->m; a++)
+        num[a] = den[a] = 0.0;
+    for (int i = 0; i < md->n_in; i++) {
+        int a = md->films_air[i];
+        double f_k = clip(t_nodes[i], RADIANT_LO, RADIANT_HI) + KELVIN;
+        double s_k = clip(star0[a], RADIANT_LO, RADIANT_HI) + KELVIN;
+        double dg = md->link_area[i] * (md->link_eps[i] * (f_k * f_k + s_k * s_k) * (f_k + s_k) - md->link_hr[i]);
+        s[i] = dg / (1.0 + dg / md->film_g[i]);
+        num[a] += s[i] * t_nodes[i];
+        den[a] += s[i];
+    }
+    for (int a = 0; a < md->m && md->n_in > 0; a++)
+        num[a] = (md->star_g[a] * star0[a] + num[a]) / (md->star_g[a] + den[a]);
+    double *links = z + md->off[BEAR_BLOCK_LINKS];
+    for (int i = 0; i < md->n_in; i++)
+        links[i] = s[i] * (num[md->films_air[i]] - t_nodes[i]);
+}
+
+/* gains._film_heat: each face's film correction at the hour k (-1: no schedules). */
+static void film_heat(bear_model *md, double *z, int k)
+{
+    const double *data = md->face_data;
+    const int32_t *ptr = md->face_indptr, *col = md->face_indices;
+    for (int r = 0; r < md->n_rows; r++) {
+        double acc = 0.0;
+        for (int32_t j = ptr[r]; j < ptr[r + 1]; j++)
+            acc += data[j] * z[col[j]];
+        md->t_nodes[r] = acc;
+    }
+    radiant_heat(md, z);
+    const double *t_face = md->t_nodes, *sign = md->walton, *unstable = md->walton + md->n_c,
+                 *stable = md->walton + 2 * md->n_c;
+    double t_out = z[md->off[BEAR_BLOCK_WEATHER]], *across = md->across, *s = md->s;
+    int n_in = md->n_in, n_out = md->n_c - n_in;
+    for (int j = 0; j < md->n_c; j++) {
+        across[j] = j < n_in ? z[md->films_air[j]] : t_out;
+        double a = cbrt(t_face[j] - across[j]);
+        double h = a * sign[j] > 0.0 ? unstable[j] : stable[j];
+        h *= fabs(a);
+        h = h < H_CONV_MIN ? H_CONV_MIN : h;
+        if (j >= n_in && md->forced != NULL) {
+            int o = j - n_in;
+            double t_k = t_face[j] + KELVIN, a_k = across[j] + KELVIN;
+            h += md->forced[(size_t)k * n_out + o] + md->film_eps[o] * (t_k * t_k + a_k * a_k) * (t_k + a_k)
+                 - md->film_hr[o];
+        }
+        double dg = md->film_area[j] * (h - md->film_nominal[j]);
+        s[j] = dg / (1.0 + dg / md->film_g[j]);
+    }
+    if (n_in > 0) {
+        double *total = md->zone_a, *num = md->zone_b, *t_air = md->zone_c;
+        for (int a = 0; a < md->m; a++)
+            total[a] = num[a] = 0.0;
+        for (int i = 0; i < n_in; i++) {
+            total[md->films_air[i]] += s[i];
+            num[md->films_air[i]] += s[i] * t_face[i];
+        }
+        for (int a = 0; a < md->m; a++)
+            t_air[a] = (md->g_air[a] * z[a] + num[a]) / (md->g_air[a] + total[a]);
+        for (int i = 0; i < n_in; i++)
+            across[i] = t_air[md->films_air[i]];
+    }
+    double *films = z + md->off[BEAR_BLOCK_FILMS];
+    for (int j = 0; j < md->n_c; j++)
+        films[j] = s[j] * (across[j] - t_face[j]);
+}
+
+/* gains.EnvelopeGains.fill: sources, films and the airflow term, z's state, weather and air heat being set. */
+static int fill(bear_model *md, double *z, double t, double dni, double dhi, int internal_gains, int people)
+{
+    int m = md->m, w = md->off[BEAR_BLOCK_WEATHER], k = 0;
+    double *air = z + md->off[BEAR_BLOCK_AIR];
+    if (md->has_sun) {
+        double ghi = z[w + 2];
+        if (!md->has_solar) {
+            if (dni != 0.0 || dhi != 0.0 || ghi != 0.0)
+                return fail(md, "this building has sunlit surfaces but no solar geometry; it cannot take "
+                                "irradiance");
+        } else {
+            double f;
+            int i = hour_of(t, md->solar_hours, &f);
+            const double *rows = md->sun_h + (size_t)i * 4 * md->n_sun;
+            double *sun = z + md->off[BEAR_BLOCK_SUN], dni_f = dni * f;
+            for (int c = 0; c < md->n_sun; c++)
+                sun[c] = dni * rows[c] + dni_f * rows[md->n_sun + c] + dhi * rows[2 * md->n_sun + c]
+                         + ghi * rows[3 * md->n_sun + c];
+            k = i;
+        }
+    }
+    if (!md->has_sched) {
+        film_heat(md, z, -1);
+        return 0;
+    }
+    if (!(md->shared_hours && md->has_solar)) {
+        double f;
+        k = hour_of(t, md->n_hours, &f);
+    }
+    double t_out = z[w], *conv = z + md->off[BEAR_BLOCK_CONVECTIVE], *rad = z + md->off[BEAR_BLOCK_RADIANT];
+    double *internal = conv; /* convective, radiant and short-wave blocks are contiguous */
+    for (int c = 0; c < 3 * m; c++)
+        internal[c] = internal_gains ? md->gains_h[(size_t)k * 3 * m + c] : 0.0;
+    if (people && md->occupied[k]) {
+        const double *poly = md->people_poly + (size_t)k * 3 * m;
+        for (int a = 0; a < m; a++) {
+            double t_air = z[a];
+            double sens = poly[2 * m + a] * t_air;
+            sens += poly[m + a];
+            sens *= t_air;
+            sens += poly[a];
+            sens = sens < 0.0 ? 0.0 : sens;
+            double act = md->activity_h[(size_t)k * m + a];
+            sens = sens > act ? act : sens;
+            sens *= md->occupants_h[(size_t)k * m + a];
+            conv[a] += md->f_conv[a] * sens;
+            rad[a] += md->f_rad[a] * sens;
+        }
+    }
+    z[md->off[BEAR_BLOCK_SKY]] = md->sky_h[k];
+    film_heat(md, z, k);
+    double *share = md->zone_a;
+    if (md->n_vent > 0) {
+        double *flow = md->zone_b;
+        for (int a = 0; a < m; a++)
+            flow[a] = 0.0;
+        const double *lim = md->vent_limits;
+        int nv = md->n_vent;
+        for (int v = 0; v < nv; v++) {
+            double t_v = z[md->vent_zone[v]];
+            int runs = lim[v] <= t_v && t_v <= lim[nv + v] && lim[2 * nv + v] <= t_out && t_out <= lim[3 * nv + v]
+                       && t_v - t_out >= lim[4 * nv + v];
+            double g = md->vent_g[(size_t)k * nv + v];
+            if (md->vent_stack != NULL) {
+                double dt = fabs(t_v - t_out);
+                double c_d = isnan(md->vent_discharge[v]) ? 0.40 + 0.0045 * dt : md->vent_discharge[v];
+                g = hypot(g, c_d * md->vent_stack[(size_t)k * nv + v] * sqrt(dt / (t_v + KELVIN)));
+            }
+            flow[md->vent_zone[v]] += runs ? g : 0.0;
+        }
+        for (int a = 0; a < m; a++) {
+            double dg = md->dg_h[(size_t)k * m + a] + flow[a];
+            share[a] = dg * md->g_air[a] / (md->g_air[a] + dg);
+        }
+    } else {
+        for (int a = 0; a < m; a++)
+            share[a] = md->share_h[(size_t)k * m + a];
+    }
+    /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
+    for (int a = 0; a < m; a++) {
+        double t0 = dot(md->H + (size_t)a * md->size, z, md->size);
+        md->zone_c[a] = share[a] * (t_out - t0);
+    }
+    for (int a = 0; a < m; a++)
+        air[a] += md->zone_c[a];
+    return 0;
+}
+
+/* step.Step.vector: the step vector of one building into z. */
+static int vector(bear_model *md, double *z, double t, const double *x, double t_out, double t_ground, double ghi,
+                  double dni, double dhi, const double *q_air, double activity, const double *occupants,
+                  int internal_gains, int people)
+{
+    int n = md->n, m = md->m, w = md->off[BEAR_BLOCK_WEATHER], o = md->off[BEAR_BLOCK_OCCUPANTS];
+    double *air = z + md->off[BEAR_BLOCK_AIR];
+    memcpy(z, x, (size_t)n * sizeof *z);
+    z[w] = t_out;
+    z[w + 1] = t_ground;
+    z[w + 2] = ghi;
+    z[o] = 0.0; /* read (times zero) by the airflow balance before it is set below */
+    double sum = 0.0;
+    for (int a = 0; a < m; a++)
+        sum += x[a];
+    double t_mean = sum * (1.0 / m);
+    for (int a = 0; a < m; a++)
+        air[a] = q_air ? q_air[a] : 0.0;
+    if (md->envelope && fill(md, z, t, dni, dhi, internal_gains, people))
+        return 1;
+    double q_nl = sensible_heat_nonlinear(activity, t_mean);
+    if (occupants == NULL) {
+        z[o] = q_nl;
+    } else {
+        z[o] = 0.0;
+        double linear = C4 * t_mean;
+        for (int a = 0; a < m; a++) {
+            air[a] += (occupants[a] - md->full_occ[a]) * linear;
+            air[a] += occupants[a] * q_nl;
+        }
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------------------------ discretisation */
+
+static const double *held(const bear_model *md, double dt)
+{
+    for (int i = 0; i < md->n_held; i++)
+        if (md->held_dt[i] == dt)
+            return md->held_F + (size_t)i * md->n * md->wide;
+    return NULL;
+}
+
+static cached *lookup(bear_model *md, cached *cache, int count, double dt, size_t doubles, int *fresh)
+{
+    cached *slot = NULL;
+    *fresh = 0;
+    md->clock++;
+    for (int i = 0; i < count; i++) {
+        if (cache[i].a != NULL && cache[i].dt == dt) {
+            cache[i].used = md->clock;
+            return &cache[i];
+        }
+        if (slot == NULL || cache[i].a == NULL || (slot->a != NULL && cache[i].used < slot->used))
+            slot = &cache[i];
+    }
+    if (slot->a == NULL && (slot->a = malloc(doubles * sizeof(double))) == NULL)
+        return NULL;
+    slot->dt = dt;
+    slot->used = md->clock;
+    *fresh = 1;
+    return slot;
+}
+
+/* exp(lambda dt) and phi1 = (exp(lambda dt) - 1) / lambda (dt where lambda = 0), as block.modal tests them. */
+static const double *modal_factors(bear_model *md, double dt)
+{
+    int fresh, n = md->n;
+    cached *c = lookup(md, md->modal_cache, MODAL_CACHE, dt, 2 * (size_t)n, &fresh);
+    if (c == NULL) {
+        fail(md, "out of memory");
+        return NULL;
+    }
+    if (fresh)
+        for (int k = 0; k < n; k++) {
+            double l = md->lam[k];
+            c->a[k] = exp(l * dt);
+            c->a[n + k] = l == 0.0 ? dt : expm1(l * dt) / l;
+        }
+    return c->a;
+}
+
+/* c (r x q) = a (r x p) b (p x q), row-major. */
+static void matmul(const double *a, const double *b, double *c, int r, int p, int q)
+{
+    for (int i = 0; i < r; i++) {
+        double *ci = c + (size_t)i * q;
+        for (int j = 0; j < q; j++)
+            ci[j] = 0.0;
+        for (int k = 0; k < p; k++) {
+            double aik = a[(size_t)i * p + k];
+            const double *bk = b + (size_t)k * q;
+            for (int j = 0; j < q; j++)
+                ci[j] += aik * bk[j];
+        }
+    }
+}
+
+/* Solves a x = b for q right-hand sides by LU with partial pivoting; a and b (p x p, p x q) are overwritten. */
+static int solve(double *a, double *b, int p, int q)
+{
+    for (int col = 0; col < p; col++) {
+        int piv = col;
+        for (int r = col + 1; r < p; r++)
+            if (fabs(a[(size_t)r * p + col]) > fabs(a[(size_t)piv * p + col]))
+                piv = r;
+        if (a[(size_t)piv * p + col] == 0.0)
+            return 1;
+        if (piv != col) {
+            for (int j = 0; j < p; j++) {
+                double tmp = a[(size_t)col * p + j];
+                a[(size_t)col * p + j] = a[(size_t)piv * p + j];
+                a[(size_t)piv * p + j] = tmp;
+            }
+            for (int j = 0; j < q; j++) {
+                double tmp = b[(size_t)col * q + j];
+                b[(size_t)col * q + j] = b[(size_t)piv * q + j];
+                b[(size_t)piv * q + j] = tmp;
+            }
+        }
+        for (int r = col + 1; r < p; r++) {
+            double f = a[(size_t)r * p + col] / a[(size_t)col * p + col];
+            if (f == 0.0)
+                continue;
+            for (int j = col; j < p; j++)
+                a[(size_t)r * p + j] -= f * a[(size_t)col * p + j];
+            for (int j = 0; j < q; j++)
+                b[(size_t)r * q + j] -= f * b[(size_t)col * q + j];
+        }
+    }
+    for (int col = p - 1; col >= 0; col--) {
+        double d = a[(size_t)col * p + col];
+        for (int j = 0; j < q; j++) {
+            double v = b[(size_t)col * q + j];
+            for (int k = col + 1; k < p; k++)
+                v -= a[(size_t)col * p + k] * b[(size_t)k * q + j];
+            b[(size_t)col * q + j] = v / d;
+        }
+    }
+    return 0;
+}
+
+/* expm(s) of a p x p matrix in place: Higham's scaling and squaring with the degree-13 Pade approximant. */
+static int expm(double *s, int p)
+{
+    static const double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                                 1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+                                 33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0};
+    size_t pp = (size_t)p * p;
+    double *w = malloc(7 * pp * sizeof(double));
+    if (w == NULL)
+        return 1;
+    double *a2 = w, *a4 = w + pp, *a6 = w + 2 * pp, *u = w + 3 * pp, *v = w + 4 * pp, *t1 = w + 5 * pp,
+           *t2 = w + 6 * pp;
+    double norm = 0.0;
+    for (int j = 0; j < p; j++) {
+        double col = 0.0;
+        for (int i = 0; i < p; i++)
+            col += fabs(s[(size_t)i * p + j]);
+        norm = col > norm ? col : norm;
+    }
+    int squarings = 0;
+    if (norm > 5.371920351148152) {
+        squarings = (int)ceil(log2(norm / 5.371920351148152));
+        double scale = ldexp(1.0, -squarings);
+        for (size_t i = 0; i < pp; i++)
+            s[i] *= scale;
+    }
+    matmul(s, s, a2, p, p, p);
+    matmul(a2, a2, a4, p, p, p);
+    matmul(a4, a2, a6, p, p, p);
+    for (size_t i = 0; i < pp; i++) {
+        t1[i] = b[13] * a6[i] + b[11] * a4[i] + b[9] * a2[i];
+        t2[i] = b[12] * a6[i] + b[10] * a4[i] + b[8] * a2[i];
+    }
+    matmul(a6, t1, u, p, p, p);
+    matmul(a6, t2, v, p, p, p);
+    for (size_t i = 0; i < pp; i++) {
+        u[i] += b[7] * a6[i] + b[5] * a4[i] + b[3] * a2[i];
+        v[i] += b[6] * a6[i] + b[4] * a4[i] + b[2] * a2[i];
+    }
+    for (int i = 0; i < p; i++) {
+        u[(size_t)i * p + i] += b[1];
+        v[(size_t)i * p + i] += b[0];
+    }
+    matmul(s, u, t1, p, p, p); /* U = A (...) */
+    for (size_t i = 0; i < pp; i++) {
+        t2[i] = v[i] - t1[i]; /* V - U */
+        s[i] = v[i] + t1[i];  /* V + U */
+    }
+    int status = solve(t2, s, p, p);
+    for (int k = 0; k < squarings && !status; k++) {
+        matmul(s, s, t1, p, p, p);
+        memcpy(s, t1, pp * sizeof(double));
+    }
+    free(w);
+    return status;
+}
+
+/* F of the step dt from the continuous model: expm([[A, Bc], [0, 0]] dt)'s first n rows. */
+static int pade_transition(bear_model *md, double dt, double *F)
+{
+    int n = md->n, p = md->wide, cols = p - n;
+    double *s = calloc((size_t)p * p, sizeof(double));
+    if (s == NULL)
+        return fail(md, "out of memory");
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++)
+            s[(size_t)i * p + j] = md->A[(size_t)i * n + j] * dt;
+        for (int j = 0; j < cols; j++)
+            s[(size_t)i * p + n + j] = md->Bc[(size_t)i * cols + j] * dt;
+    }
+    int status = expm(s, p);
+    if (!status)
+        memcpy(F, s, (size_t)n * p * sizeof(double));
+    free(s);
+    return status ? fail(md, "the matrix exponential of a step of %.17g s failed", dt) : 0;
+}
+
+static const double *pade(bear_model *md, double dt)
+{
+    int fresh;
+    cached *c = lookup(md, md->pade_cache, PADE_CACHE, dt, (size_t)md->n * md->wide, &fresh);
+    if (c == NULL) {
+        fail(md, "out of memory");
+        return NULL;
+    }
+    if (fresh) {
+        size_t count = (size_t)md->n * md->wide;
+        double *f = malloc(count * sizeof(double));
+        if (f == NULL || pade_transition(md, dt, f)) {
+            if (f == NULL)
+                fail(md, "out of memory");
+            free(f);
+            free(c->a);
+            c->a = NULL;
+            return NULL;
+        }
+        transpose(f, c->a, md->n, md->wide);
+        free(f);
+    }
+    return c->a; /* F^T */
+}
+
+static int check_dt(bear_model *md, double dt)
+{
+    if (!(dt > 0.0 && isfinite(dt)))
+        return fail(md, "step dt must be a positive finite number of seconds, got %.17g", dt);
+    return 0;
+}
+
+/* Fc (n x wide): the compact transition of a step of dt s (held, Pade or modal). */
+static int compact_transition(bear_model *md, double dt, double *fc)
+{
+    int n = md->n, wide = md->wide, cols = n + 4;
+    const double *f = held(md, dt);
+    if (f != NULL) {
+        memcpy(fc, f, (size_t)n * wide * sizeof(double));
+        return 0;
+    }
+    if (md->lam == NULL) {
+        f = pade(md, dt);
+        if (f == NULL)
+            return 1;
+        transpose(f, fc, wide, n);
+        return 0;
+    }
+    const double *factors = modal_factors(md, dt);
+    if (factors == NULL)
+        return 1;
+    for (int i = 0; i < n; i++) {
+        double *row = fc + (size_t)i * wide;
+        for (int j = 0; j < wide; j++)
+            row[j] = 0.0;
+        for (int k = 0; k < n; k++) {
+            double ve = md->V[(size_t)i * n + k] * factors[k], vp = md->V[(size_t)i * n + k] * factors[n + k];
+            const double *vinv = md->Vinv + (size_t)k * n, *q = md->Q + (size_t)k * cols;
+            for (int j = 0; j < n; j++)
+                row[j] += ve * vinv[j];
+            for (int j = 0; j < cols; j++)
+                row[n + j] += vp * q[j];
+        }
+    }
+    return 0;
+}
+
+int bear_transition(bear_model *md, double dt, double *F)
+{
+    int n = md->n, size = md->size, wide = md->wide, lead = n + 4;
+    if (check_dt(md, dt))
+        return 1;
+    double *fc = malloc((size_t)n * wide * sizeof(double));
+    if (fc == NULL)
+        return fail(md, "out of memory");
+    if (compact_transition(md, dt, fc)) {
+        free(fc);
+        return 1;
+    }
+    /* F = [Fc's first n + 4 columns | Fc's heat columns times the heat map] */
+    for (int i = 0; i < n; i++) {
+        const double *rc = fc + (size_t)i * wide;
+        double *row = F + (size_t)i * size;
+        memcpy(row, rc, (size_t)lead * sizeof(double));
+        for (int j = lead; j < size; j++)
+            row[j] = 0.0;
+        for (int k = 0; k < n; k++)
+            for (int32_t e = md->heat_indptr[k]; e < md->heat_indptr[k + 1]; e++)
+                row[lead + md->heat_indices[e]] += rc[lead + k] * md->heat_data[e];
+    }
+    free(fc);
+    return 0;
+}
+
+/* y (copies x n) = M z_c for each copy c of z (copies x stride; its first `count` entries), M^T given (count x
+ * n): sums of M's columns scaled by z, a column serving every copy while it is in cache, zeros of z skipped. */
+static void columns(const double *restrict mt, const double *restrict z, int stride, int count, int n, int copies,
+                    double *restrict y)
+{
+    for (size_t i = 0; i < (size_t)copies * n; i++)
+        y[i] = 0.0;
+    for (int j = 0; j < count; j++) {
+        const double *col = mt + (size_t)j * n;
+        for (int c = 0; c < copies; c++) {
+            double zj = z[(size_t)c * stride + j];
+            if (zj == 0.0)
+                continue;
+            double *yc = y + (size_t)c * n;
+            for (int i = 0; i < n; i++)
+                yc[i] += col[i] * zj;
+        }
+    }
+}
+
+/* The F^T of a held or Pade step, or NULL for the modal product (or on failure, with the error set). */
+static const double *transposed(bear_model *md, double dt, int *failed)
+{
+    *failed = 0;
+    for (int i = 0; i < md->n_held; i++)
+        if (md->held_dt[i] == dt)
+            return md->held_FT + (size_t)i * md->n * md->wide;
+    if (md->lam != NULL)
+        return NULL;
+    const double *ft = pade(md, dt);
+    *failed = ft == NULL;
+    return ft;
+}
+
+/* zc (wide): the compact step vector of z, z up to the occupants' entry, then the heat per state node. */
+static void compact(const bear_model *md, const double *z, double *zc)
+{
+    int n = md->n, lead = n + 4;
+    memcpy(zc, z, (size_t)lead * sizeof(double));
+    const double *tail = z + lead;
+    for (int k = 0; k < n; k++) {
+        double acc = 0.0;
+        for (int32_t e = md->heat_indptr[k]; e < md->heat_indptr[k + 1]; e++)
+            acc += md->heat_data[e] * tail[md->heat_indices[e]];
+        zc[lead + k] = acc;
+    }
+}
+
+/* x_next (copies x n) = F(dt) zc for `copies` (<= BLOCK) compact vectors: the held or Pade F, or modally
+ * V (e (V^-1 x) + phi (V^-1 Bc zc_rest)). */
+static int apply(bear_model *md, double dt, const double *zc, int copies, double *x_next)
+{
+    int n = md->n, wide = md->wide, failed;
+    const double *ft = transposed(md, dt, &failed);
+    if (failed)
+        return 1;
+    if (ft != NULL) {
+        columns(ft, zc, wide, wide, n, copies, x_next);
+        return 0;
+    }
+    const double *factors = modal_factors(md, dt);
+    if (factors == NULL)
+        return 1;
+    double *y1 = md->y1, *y2 = md->y2, *y3 = md->y3;
+    columns(md->Vinv_T, zc, wide, n, n, copies, y2);
+    columns(md->Q_T, zc + n, wide, wide - n, n, copies, y3);
+    for (int c = 0; c < copies; c++)
+        for (int k = 0; k < n; k++) {
+            size_t i = (size_t)c * n + k;
+            y1[i] = factors[k] * y2[i] + factors[n + k] * y3[i];
+        }
+    columns(md->V_T, y1, n, n, n, copies, x_next);
+    return 0;
+}
+
+int bear_step(bear_model *md, double dt, double t, const double *x, double t_out, double t_ground, double ghi,
+              double dni, double dhi, const double *q_air, double activity, const double *occupants,
+              int internal_gains, int people, double *x_next)
+{
+    md->error[0] = '\0';
+    if (check_dt(md, dt))
+        return 1;
+    if (vector(md, md->z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains,
+               people))
+        return 1;
+    compact(md, md->z, md->zc);
+    return apply(md, dt, md->zc, 1, x_next);
+}
+
+int bear_vector(bear_model *md, double t, const double *x, double t_out, double t_ground, double ghi, double dni,
+                double dhi, const double *q_air, double activity, const double *occupants, int internal_gains,
+                int people, double *z)
+{
+    md->error[0] = '\0';
+    memset(z, 0, (size_t)md->size * sizeof *z);
+    return vector(md, z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains, people);
+}
+
+int bear_step_batch(bear_model *md, double dt, int copies, const double *t, const double *x,
+                    const double *weather, const double *q_air, const double *activity, const double *occupants,
+                    int internal_gains, int people, double *x_next)
+{
+    int n = md->n, m = md->m;
+    md->error[0] = '\0';
+    if (check_dt(md, dt))
+        return 1;
+    if (copies < 0)
+        return fail(md, "a batch of %d copies", copies);
+    /* BLOCK copies at a time: their vectors are made (reading their x) before their x_next is written, so
+     * x_next may be x */
+    for (int first = 0; first < copies; first += BLOCK) {
+        int count = copies - first < BLOCK ? copies - first : BLOCK;
+        for (int c = first; c < first + count; c++) {
+            const double *wc = weather + (size_t)c * 5;
+            if (vector(md, md->z, t[c], x + (size_t)c * n, wc[0], wc[1], wc[2], wc[3], wc[4],
+                       q_air ? q_air + (size_t)c * m : NULL, activity[c],
+                       occupants ? occupants + (size_t)c * m : NULL, internal_gains, people))
+                return 1;
+            compact(md, md->z, md->zc + (size_t)(c - first) * md->wide);
+        }
+        if (apply(md, dt, md->zc, count, x_next + (size_t)first * n))
+            return 1;
+    }
+    return 0;
+}

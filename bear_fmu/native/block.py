@@ -1,0 +1,224 @@
+"""The flat, versioned data block the C step reads: everything one building's step needs, by name.
+
+Layout (little-endian): the magic b"BEARBLK1", uint32 version, uint32 entry count, then per entry a name of
+NAME_BYTES bytes (NUL-padded), uint32 type (0 float64, 1 int32), uint32 rows, uint32 cols, uint32 zero and
+uint64 byte offset from the block's start; then the entries' data, each 8-byte aligned, row-major. The C step
+(`bear_step.c`) looks entries up by name and refuses a block whose version or sizes it does not know.
+
+What goes in is what the numpy step uses, as it uses it (`Step` and `EnvelopeGains`), so the two agree to
+round-off: the step's heat map (sparse) and its compact discretisation [A_d | B_w | B_occ | B_heat] for some
+step sizes (F = that with the heat map folded into B_heat, as `step.transition` has it: the C step applies the
+two in turn, a third of the memory traffic under the envelope physics), the continuous model (A, Bc) with its
+modal decomposition for any other size, and under the envelope physics the hourly tables and coefficients.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+from scipy import linalg, sparse
+
+from ..model import BuildingModel
+from ..model.step import heat_map
+from ..model.stepvector import BLOCKS
+from ..model.statespace import N_WEATHER_INPUTS
+
+MAGIC = b"BEARBLK1"
+VERSION = 1
+NAME_BYTES = 24
+ENTRY = struct.Struct("<24sIIIIQ")
+HEAD = struct.Struct("<8sII")
+PHYSICS_CODES = {"classic": 0, "paper": 1, "envelope": 2}
+MODAL_RTOL = 1e-13  # the modal discretisation must match scipy's expm this closely at a test step, or is left out
+MODAL_TEST_DT = (60.0, 3600.0, 86400.0)
+
+
+def continuous_inputs(model: BuildingModel) -> np.ndarray:
+    """Bc (states, 4 + states): the continuous model's inputs of the compact step vector [x, T_out, T_ground,
+    ghi, q_nl, heat per state node], so that its F(dt) = [expm(A dt) | phi1(A dt) dt Bc]."""
+    b = model.ss.B
+    b_heat = b[:, N_WEATHER_INPUTS:]
+    return np.hstack([b[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None], b_heat])
+
+
+def compact_transition(model: BuildingModel, dt: float) -> np.ndarray:
+    """(states, 2 states + 4): [A_d | the weather's columns | B_heat @ full_occ | B_heat] of the step dt, the
+    pieces of `step.transition` before the heat map is folded in."""
+    d = model.discrete(dt)
+    b_heat = d.B_d[:, N_WEATHER_INPUTS:]
+    return np.hstack([d.A_d, d.B_d[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None],
+                      b_heat])
+
+
+def _phi(lam: np.ndarray, dt: float) -> np.ndarray:
+    """(exp(lambda dt) - 1) / lambda, dt where lambda = 0."""
+    safe = np.where(lam == 0.0, 1.0, lam)
+    return np.where(lam == 0.0, dt, np.expm1(lam * dt) / safe)
+
+
+def modal(model: BuildingModel, bc: np.ndarray) -> dict[str, np.ndarray] | None:
+    """A = V diag(lambda) V^-1 with real eigenvalues, and V^-1 Bc: F for any step in one product; None where A
+    has complex modes or the decomposition would lose accuracy (the C step then uses its Pade exponential).
+
+    An RC network's A = C^-1 G with G symmetric is similar to the symmetric C^1/2 A C^-1/2 = U diag(lambda) U^T:
+    V = C^-1/2 U and V^-1 = U^T C^1/2, as well conditioned as the network. Otherwise (BEAR's nominal occupants
+    add a term that is not symmetric) a general eigendecomposition, kept only if it reproduces scipy's
+    exponential to MODAL_RTOL at the test steps.
+    """
+    a = model.ss.A
+    c = model.envelope.net.c if model.envelope is not None else model.network.c
+    root = np.sqrt(c)
+    sym = root[:, None] * a / root[None, :]
+    if np.abs(sym - sym.T).max() <= 1e-13 * np.abs(sym).max():
+        lam, u = linalg.eigh(0.5 * (sym + sym.T))
+        v, vinv = u / root[:, None], u.T * root[None, :]
+        return {"modal_lambda": lam, "modal_V": v, "modal_Vinv": vinv, "modal_Q": vinv @ bc}
+    lam, v = linalg.eig(a)
+    scale = max(1.0, float(np.abs(lam).max()))
+    if np.abs(lam.imag).max() > 1e-12 * scale:
+        return None
+    lam, v = lam.real, v.real
+    try:
+        vinv = linalg.inv(v)
+    except linalg.LinAlgError:
+        return None
+    q = vinv @ bc
+    n, cols = bc.shape
+    aug = np.zeros((n + cols, n + cols))
+    aug[:n, :n], aug[:n, n:] = a, bc
+    for dt in MODAL_TEST_DT:
+        got = np.hstack([(v * np.exp(lam * dt)) @ vinv, (v * _phi(lam, dt)) @ q])
+        want = linalg.expm(aug * dt)[:n]
+        if np.abs(got - want).max() > MODAL_RTOL * max(1.0, np.abs(want).max()):
+            return None
+    return {"modal_lambda": lam, "modal_V": v, "modal_Vinv": vinv, "modal_Q": q}
+
+
+def layout_table(model: BuildingModel) -> np.ndarray:
+    """(blocks, 2) int32: each block's first index in z and its size, in `stepvector.BLOCKS` order."""
+    return np.array([(first, size) for _, first, size, _, _ in model.layout.describe()], dtype=np.int32)
+
+
+def _envelope_entries(model: BuildingModel) -> dict[str, np.ndarray]:
+    """The envelope gains' tables and coefficients, as `EnvelopeGains.fill` uses them."""
+    g = model.gains
+    e: dict[str, np.ndarray] = {}
+    has_solar = g.solar is not None
+    has_schedules = g.schedules is not None
+    e["flags"] = np.array([g._has_sun, has_solar, has_schedules, g._shared_hours], dtype=np.int32)
+    if has_solar:
+        e["sun_h"] = g._sun_h.reshape(g._solar_hours * 4, -1)
+    rows = g._face_rows if sparse.issparse(g._face_rows) else sparse.csr_matrix(g._face_rows)
+    rows = sparse.csr_matrix(rows)
+    rows.sort_indices()
+    e["face_indptr"] = rows.indptr.astype(np.int32)
+    e["face_indices"] = rows.indices.astype(np.int32)
+    e["face_data"] = rows.data.astype(np.float64)
+    e["face_prefix"] = np.array([g._prefix], dtype=np.int32)
+    n_in = g._inside.stop
+    e["films_air"] = g._films_air.astype(np.int32)
+    e["film_n_in"] = np.array([n_in], dtype=np.int32)
+    e["film_area"], e["film_nominal"], e["film_g"] = g._film_area, g._film_nominal, g._film_g
+    e["walton"] = np.vstack(g._walton)
+    e["link_area"], e["link_eps"], e["link_hr"] = g._link_area, g._link_eps, g._link_hr
+    e["star_g"] = g._star_g
+    if g._forced is not None:
+        e["film_eps"], e["film_hr"], e["forced"] = g._film_eps, g._film_hr, g._forced
+    e["g_air"] = g.g_air
+    e["H"] = np.ascontiguousarray(g._H_T.T)
+    if has_schedules:
+        e["gains_h"] = g._gains_h
+        e["occupants_h"] = g._occupants
+        e["activity_h"] = g._activity
+        e["people_poly"] = g._people_poly.reshape(g._n_hours, -1)
+        e["f_rad"] = np.broadcast_to(g.f_rad, (model.n_zones,)).astype(float)
+        e["sky_h"] = g._sky
+        e["dg_h"] = g._dg
+        e["share_h"] = g._airflow_share
+        if g._vents:
+            e["vent_zone"] = g._vent_zone.astype(np.int32)
+            e["vent_limits"] = np.vstack(g._vent_limits)
+            e["vent_g"] = g._vent_g
+            e["vent_discharge"] = g._vent_discharge
+            if g._vent_stack is not None:
+                e["vent_stack"] = g._vent_stack
+    return e
+
+
+def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) -> dict[str, np.ndarray]:
+    """The named arrays of a building model's block, with F held for the step sizes `held_dt` (s)."""
+    lay = model.layout
+    bc = continuous_inputs(model)
+    held = [compact_transition(model, dt) for dt in held_dt]
+    heat = sparse.csr_matrix(heat_map(model))
+    heat.sort_indices()
+    e: dict[str, np.ndarray] = {
+        "dims": np.array([lay.n_states, lay.n_zones, lay.size, PHYSICS_CODES[model.settings.physics], len(held)],
+                         dtype=np.int32),
+        "layout": layout_table(model),
+        "full_occ": np.asarray(model.full_occ, dtype=float),
+        "A": model.ss.A, "Bc": bc,
+        "heat_indptr": heat.indptr.astype(np.int32), "heat_indices": heat.indices.astype(np.int32),
+        "heat_data": heat.data.astype(np.float64),
+        "spread": model.zone_spread(),
+    }
+    if held:
+        e["held_dt"] = np.array(held_dt, dtype=float)
+        e["held_F"] = np.vstack(held)
+    decomposition = modal(model, bc)
+    if decomposition is not None:
+        e.update(decomposition)
+    if model.gains is not None:
+        e.update(_envelope_entries(model))
+    return e
+
+
+def pack(entries: dict[str, np.ndarray]) -> bytes:
+    """The block of named arrays (float64 or int32, 1-D or 2-D)."""
+    arrays = []
+    for name, value in entries.items():
+        a = np.asarray(value)
+        if a.dtype.kind in "iub":
+            a = np.ascontiguousarray(a, dtype="<i4")
+        elif a.dtype.kind == "f":
+            a = np.ascontiguousarray(a, dtype="<f8")
+        else:
+            raise TypeError(f"block entry {name!r}: {a.dtype} is neither float nor integer")
+        if a.ndim > 2 or len(name.encode()) >= NAME_BYTES:
+            raise ValueError(f"block entry {name!r}: {a.ndim} dimensions or a name of {NAME_BYTES} bytes or more")
+        arrays.append((name, a))
+    offset = HEAD.size + ENTRY.size * len(arrays)
+    table, data = [], []
+    for name, a in arrays:
+        offset += -offset % 8
+        rows, cols = a.shape if a.ndim == 2 else (a.size, 1)
+        table.append(ENTRY.pack(name.encode(), 0 if a.dtype.kind == "f" else 1, rows, cols, 0, offset))
+        data.append((offset, a.tobytes()))
+        offset += a.nbytes
+    out = bytearray(offset)
+    out[:HEAD.size] = HEAD.pack(MAGIC, VERSION, len(arrays))
+    out[HEAD.size:HEAD.size + ENTRY.size * len(arrays)] = b"".join(table)
+    for start, raw in data:
+        out[start:start + len(raw)] = raw
+    return bytes(out)
+
+
+def model_block(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) -> bytes:
+    """The C step's data block of a building model (see the module docstring)."""
+    return pack(model_entries(model, held_dt))
+
+
+def unpack(block: bytes) -> dict[str, np.ndarray]:
+    """The named arrays of a block (the inverse of `pack`; 1-D entries come back as 1-D)."""
+    magic, version, count = HEAD.unpack_from(block, 0)
+    if magic != MAGIC or version != VERSION:
+        raise ValueError(f"not a bear-fmu data block of version {VERSION} (magic {magic!r}, version {version})")
+    out = {}
+    for i in range(count):
+        name, kind, rows, cols, _, offset = ENTRY.unpack_from(block, HEAD.size + i * ENTRY.size)
+        dtype = "<f8" if kind == 0 else "<i4"
+        a = np.frombuffer(block, dtype=dtype, count=rows * cols, offset=offset)
+        out[name.rstrip(b"\0").decode()] = a if cols == 1 else a.reshape(rows, cols)
+    return out
+

@@ -1,0 +1,236 @@
+"""The C step from Python: the compiled bear_step.c through ctypes, behind the numpy step's own interface.
+
+The library is built when the package is installed (pyproject's ext-modules, a plain shared library with no
+Python API); where it is missing (no C compiler at install time) `stepper` warns once and gives the numpy step.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import warnings
+import weakref
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..model import BuildingModel
+from ..model.step import Step
+from .block import model_block
+
+LIBRARY_STEM = "_bear_step"
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_D = ctypes.c_double
+
+
+@lru_cache(maxsize=1)
+def c_library() -> ctypes.CDLL | None:
+    """The compiled C step next to this module, or None where the install did not build it."""
+    here = Path(__file__).resolve().parent
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = here / f"{LIBRARY_STEM}{suffix}"
+        if path.is_file():
+            lib = ctypes.CDLL(str(path))
+            break
+    else:
+        return None
+    lib.bear_open.restype = ctypes.c_void_p
+    lib.bear_open.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_char_p, ctypes.c_size_t]
+    lib.bear_close.argtypes = [ctypes.c_void_p]
+    lib.bear_build_info.restype = ctypes.c_char_p
+    lib.bear_error.restype = ctypes.c_char_p
+    lib.bear_error.argtypes = [ctypes.c_void_p]
+    lib.bear_step.argtypes = [ctypes.c_void_p, _D, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
+                              ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
+    lib.bear_step_batch.argtypes = [ctypes.c_void_p, _D, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                                    ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                    ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
+    lib.bear_transition.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p]
+    lib.bear_vector.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
+                                ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
+    return lib
+
+
+def build_info() -> str:
+    """What built the C step (compiler, optimisation, vector instructions assumed), or why there is none."""
+    lib = c_library()
+    return "not built (numpy step)" if lib is None else lib.bear_build_info().decode()
+
+
+class CKernel:
+    """One bear_model of the C library on a data block (the block is kept for the model's lifetime)."""
+
+    def __init__(self, block: bytes):
+        lib = c_library()
+        if lib is None:
+            raise RuntimeError("the C step was not built with this install (no C compiler?): reinstall with one")
+        self.lib = lib
+        self._block = ctypes.create_string_buffer(block, len(block))  # malloc'd: 8-byte aligned, as bear_open needs
+        error = ctypes.create_string_buffer(512)
+        self.ptr = lib.bear_open(self._block, len(block), error, len(error))
+        if not self.ptr:
+            raise ValueError(f"the C step refused the data block: {error.value.decode()}")
+        self._finalizer = weakref.finalize(self, lib.bear_close, self.ptr)
+
+    def error(self) -> str:
+        """The C step's last error message."""
+        return self.lib.bear_error(self.ptr).decode()
+
+    def step(self, dt: float, m: int, t, x: np.ndarray, t_out, t_ground, ghi, dni, dhi, q_air: np.ndarray | None,
+             activity, occupants: np.ndarray | None, internal_gains: bool, people: bool,
+             out: np.ndarray | None) -> np.ndarray:
+        """The state (degC) after a step of dt s from x (n,) or a batch (N, n) of a building of m zones at t: the
+        arguments of `Step.step`."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.ndim == 1:
+            x = np.ascontiguousarray(x)
+            if out is None or not (out.flags.c_contiguous and out.dtype == np.float64):
+                result = np.empty(x.shape[0])
+            else:
+                result = out
+            q = None if q_air is None else _doubles(q_air, (m,))
+            occ = None if occupants is None else _doubles(occupants, (m,))
+            status = self.lib.bear_step(self.ptr, dt, float(t), x.ctypes.data, float(t_out), float(t_ground),
+                                         float(ghi), float(dni), float(dhi), _address(q), float(activity),
+                                         _address(occ), bool(internal_gains), bool(people), result.ctypes.data)
+        else:
+            copies = x.shape[0]
+            x = np.ascontiguousarray(x)
+            result = out if (out is not None and out.flags.c_contiguous and out.dtype == np.float64) \
+                else np.empty_like(x)
+            weather = np.empty((copies, 5))
+            for j, value in enumerate((t_out, t_ground, ghi, dni, dhi)):
+                weather[:, j] = value
+            q = None if q_air is None else _doubles(q_air, (copies, m))
+            occ = None if occupants is None else _doubles(occupants, (copies, m))
+            status = self.lib.bear_step_batch(self.ptr, dt, copies, _doubles(t, (copies,)).ctypes.data,
+                                               x.ctypes.data, weather.ctypes.data, _address(q),
+                                               _doubles(activity, (copies,)).ctypes.data, _address(occ),
+                                               bool(internal_gains), bool(people), result.ctypes.data)
+        if status:
+            raise ValueError(self.error())
+        if out is not None and result is not out:
+            out[...] = result
+            return out
+        return result
+
+    def transition(self, dt: float, n: int, size: int) -> np.ndarray:
+        """F (n, size) of a step of dt s as the C step computes it."""
+        f = np.empty((n, size))
+        if self.lib.bear_transition(self.ptr, dt, f.ctypes.data):
+            raise ValueError(self.error())
+        return f
+
+
+def _address(a: np.ndarray | None) -> int | None:
+    """The data address of a C-contiguous float64 array (None stays None)."""
+    return None if a is None else a.ctypes.data
+
+
+def _doubles(value, shape: tuple[int, ...]) -> np.ndarray:
+    """value as a C-contiguous float64 array of this shape (broadcast), a copy only where needed."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != shape:
+        a = np.broadcast_to(a, shape)
+    return np.ascontiguousarray(a)
+
+
+class CStep(Step):
+    """The numpy step (`Step`) whose `step` runs in C: the same arguments, the same result to round-off.
+
+    `vector` (and so `response`) runs in C too; `F` stays the numpy step's. The C step holds the discretisation
+    of this dt and the continuous model, so it also steps any other size exactly (`transition`).
+    """
+
+    backend = "c"
+
+    def __init__(self, model: BuildingModel, d):
+        super().__init__(model, d)
+        self.kernel = CKernel(model_block(model, (d.dt,)))
+        self._lib, self._ptr = self.kernel.lib, self.kernel.ptr
+        self._c_step = self._lib.bear_step
+        self._x_in, self._q_in, self._occ_in = np.zeros(self.n), np.zeros(self.m), np.zeros(self.m)
+        self._x_at, self._q_at, self._occ_at = (a.ctypes.data for a in (self._x_in, self._q_in, self._occ_in))
+
+    def step(self, t, x: np.ndarray, t_out, t_ground, ghi, dni=0.0, dhi=0.0, q_air: np.ndarray | None = None,
+             activity=120.0, occupants: np.ndarray | None = None, internal_gains: bool = True, people: bool = True,
+             out: np.ndarray | None = None) -> np.ndarray:
+        """The state (degC) after dt from state x at t (see `Step`); `out` may be x itself."""
+        if type(x) is not np.ndarray or x.ndim != 1:
+            return self.kernel.step(self.dt, self.m, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity,
+                                    occupants, internal_gains, people, out)
+        # One building: through this step's own buffers, whose addresses are known (asking numpy for an array's
+        # address costs more than copying a few hundred values).
+        self._x_in[:] = x
+        q = None
+        if q_air is not None:
+            self._q_in[:] = q_air
+            q = self._q_at
+        occ = None
+        if occupants is not None:
+            self._occ_in[:] = occupants
+            occ = self._occ_at
+        if self._c_step(self._ptr, self.dt, t, self._x_at, t_out, t_ground, ghi, dni, dhi, q, activity, occ,
+                        internal_gains, people, self._x_at):
+            raise ValueError(self.kernel.error())
+        if out is None:
+            return self._x_in.copy()
+        out[:] = self._x_in
+        return out
+
+    def vector(self, t, x: np.ndarray, t_out, t_ground, ghi, dni=0.0, dhi=0.0, q_air: np.ndarray | None = None,
+               activity=120.0, occupants: np.ndarray | None = None, internal_gains: bool = True,
+               people: bool = True) -> np.ndarray:
+        """The step vector z of the step from t s, computed in C (a new array; (N, size) for a batch)."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        if x.ndim == 1:
+            return self._vector_one(t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants,
+                                    internal_gains, people)
+        copies = x.shape[0]
+        t, t_out, t_ground, ghi, dni, dhi, activity = (np.broadcast_to(np.asarray(v, dtype=np.float64), (copies,))
+                                                       for v in (t, t_out, t_ground, ghi, dni, dhi, activity))
+        q = None if q_air is None else _doubles(q_air, (copies, self.m))
+        occ = None if occupants is None else _doubles(occupants, (copies, self.m))
+        return np.stack([self._vector_one(t[i], x[i], t_out[i], t_ground[i], ghi[i], dni[i], dhi[i],
+                                          None if q is None else q[i], activity[i], None if occ is None else occ[i],
+                                          internal_gains, people) for i in range(copies)])
+
+    def _vector_one(self, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains,
+                    people) -> np.ndarray:
+        """One copy's step vector from bear_vector."""
+        z = np.empty(self.layout.size)
+        q = None if q_air is None else _doubles(q_air, (self.m,))
+        occ = None if occupants is None else _doubles(occupants, (self.m,))
+        if self._lib.bear_vector(self._ptr, float(t), x.ctypes.data, float(t_out), float(t_ground), float(ghi),
+                                 float(dni), float(dhi), _address(q), float(activity), _address(occ),
+                                 bool(internal_gains), bool(people), z.ctypes.data):
+            raise ValueError(self.kernel.error())
+        return z
+
+    def transition(self, dt: float | None = None) -> np.ndarray:
+        """F (n, size) of a step of dt s (default: this step's) as the C step computes it."""
+        return self.kernel.transition(self.dt if dt is None else float(dt), self.n, self.layout.size)
+
+
+_warned = False
+
+
+def stepper(model: BuildingModel, dt: float | None = None, backend: str = "auto") -> Step:
+    """The fastest step of a model over dt s: the C step ("c"), the numpy step ("numpy"), or the C step where it
+    was built and the numpy step with a warning where not ("auto")."""
+    global _warned
+    if backend not in ("auto", "c", "numpy"):
+        raise ValueError(f"backend must be 'auto', 'c' or 'numpy', got {backend!r}")
+    d = model.discrete(dt)
+    if backend == "numpy":
+        return Step(model, d)
+    if c_library() is None:
+        if backend == "c":
+            raise RuntimeError("the C step was not built with this install (no C compiler?): reinstall with one")
+        if not _warned:
+            warnings.warn("bear-fmu's C step was not built with this install (no C compiler?): stepping with numpy, "
+                          "several times slower", RuntimeWarning, stacklevel=2)
+            _warned = True
+        return Step(model, d)
+    return CStep(model, d)

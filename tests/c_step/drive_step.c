@@ -1,0 +1,82 @@
+/* Steps a building from a bear-fmu data block with the C step alone, for the sanitizer and valgrind tests.
+ *
+ * usage: drive_step BLOCK STEPS DT NEW_DT
+ * From every state at 21 degC it takes STEPS steps of DT s under a synthetic weather (the same formula as
+ * tests/test_cstep.py's), then one batch step of two copies and one single step of NEW_DT s (a size the block
+ * need not hold), and prints the states, one number a line (%.17g).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "bear_step.h"
+
+static void weather(double t, double w[5])
+{
+    double day = sin(2.0 * 3.14159265358979323846 * t / 86400.0);
+    w[0] = 10.0 + 12.0 * day;
+    w[1] = 12.0;
+    w[2] = day > 0.0 ? 600.0 * day : 0.0;
+    w[3] = day > 0.0 ? 500.0 * day : 0.0;
+    w[4] = day > 0.0 ? 120.0 * day : 0.0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 5) {
+        fprintf(stderr, "usage: %s BLOCK STEPS DT NEW_DT\n", argv[0]);
+        return 2;
+    }
+    FILE *f = fopen(argv[1], "rb");
+    if (f == NULL || fseek(f, 0, SEEK_END) != 0) {
+        fprintf(stderr, "cannot read %s\n", argv[1]);
+        return 2;
+    }
+    long size = ftell(f);
+    rewind(f);
+    double *block = malloc((size_t)size + 8);
+    if (block == NULL || fread(block, 1, (size_t)size, f) != (size_t)size) {
+        fprintf(stderr, "cannot read %s\n", argv[1]);
+        return 2;
+    }
+    fclose(f);
+    char error[512];
+    bear_model *model = bear_open(block, (size_t)size, error, sizeof error);
+    if (model == NULL) {
+        fprintf(stderr, "%s\n", error);
+        return 1;
+    }
+    int n = bear_n_states(model), m = bear_n_zones(model), steps = atoi(argv[2]);
+    double dt = atof(argv[3]), new_dt = atof(argv[4]);
+    double *x = malloc(sizeof(double) * (size_t)n * 2), *q = malloc(sizeof(double) * (size_t)m * 2);
+    double w[10], t2[2], act[2] = {120.0, 110.0};
+    for (int i = 0; i < n; i++)
+        x[i] = 21.0;
+    for (int a = 0; a < m; a++)
+        q[a] = q[m + a] = 100.0 * (a + 1);
+    int status = 0;
+    for (int k = 0; k < steps && !status; k++) {
+        weather(k * dt, w);
+        status = bear_step(model, dt, k * dt, x, w[0], w[1], w[2], w[3], w[4], q, 120.0, NULL, 1, 1, x);
+    }
+    for (int i = 0; i < n; i++)
+        x[n + i] = x[i] + 1.0;
+    t2[0] = steps * dt, t2[1] = steps * dt + 1800.0;
+    weather(t2[0], w);
+    weather(t2[1], w + 5);
+    if (!status)
+        status = bear_step_batch(model, dt, 2, t2, x, w, q, act, NULL, 1, 1, x);
+    if (!status)
+        status = bear_step(model, new_dt, t2[0], x, w[0], w[1], w[2], w[3], w[4], NULL, 120.0, q, 1, 0, x);
+    if (status) {
+        fprintf(stderr, "%s\n", bear_error(model));
+        return 1;
+    }
+    for (int i = 0; i < 2 * n; i++)
+        printf("%.17g\n", x[i]);
+    bear_close(model);
+    free(x);
+    free(q);
+    free(block);
+    return 0;
+}
