@@ -35,7 +35,7 @@ def test_quick_benchmark_produces_every_row(tmp_path):
     for n in benchmark.SCALING_ZONES:
         assert ("scaling", f"grid, {n} zones", "model step") in keys
         assert ("scaling", f"grid, {n} zones", "FMU step (pythonfmu)") in keys
-    assert data["environment"]["c_step"].endswith("SSE2 (the x86-64 baseline)")  # nothing beyond the baseline
+    assert "SSE2 (the x86-64 baseline)" in data["environment"]["c_step"]  # nothing beyond it without a check
     assert any(r["section"] == "memory" for r in rows)
     assert all(r["median"] > 0 or r["section"] == "memory" for r in rows)
     # Step rows carry their ratio to the original BEAR's step; the Markdown shows the same figures.

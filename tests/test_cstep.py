@@ -199,8 +199,10 @@ def test_batch_equals_single_steps(specs):
 def test_bad_blocks_and_steps_are_refused_with_a_reason():
     model = BuildingModel(two_zone_spec(), ModelSettings(physics="envelope"))
     entries = model_entries(model)
-    with pytest.raises(ValueError, match="lacks entry 'H'"):
-        CKernel(pack({k: v for k, v in entries.items() if k != "H"}))
+    with pytest.raises(ValueError, match="lacks entry 'H_data'"):
+        CKernel(pack({k: v for k, v in entries.items() if k != "H_data"}))
+    with pytest.raises(ValueError, match="air balance column 99999 out of range"):
+        CKernel(pack({**entries, "H_indices": np.full_like(entries["H_indices"], 99999)}))
     with pytest.raises(ValueError, match="'A' is float64 3x3"):
         CKernel(pack({**entries, "A": np.eye(3)}))
     block = bytearray(model_block(model))

@@ -67,7 +67,9 @@ struct bear_model {
     const int32_t *films_air;
     const double *film_area, *film_nominal, *film_g, *walton, *link_area, *link_eps, *link_hr, *star_g;
     const double *film_eps, *film_hr, *forced;
-    const double *g_air, *H;
+    const double *g_air;
+    const int32_t *H_indptr, *H_indices;
+    const double *H_data;
     int n_hours;
     const double *gains_h, *occupants_h, *activity_h, *people_poly, *f_rad, *sky_h, *dg_h, *share_h;
     unsigned char *occupied;
@@ -214,9 +216,20 @@ static int open_envelope(bear_model *md)
     md->link_hr = required(md, "link_hr", 0, md->n_r, 1, &bad);
     md->star_g = required(md, "star_g", 0, md->n_stars, 1, &bad);
     md->g_air = required(md, "g_air", 0, m, 1, &bad);
-    md->H = required(md, "H", 0, m, size, &bad);
+    md->H_indptr = required(md, "H_indptr", 1, m + 1, 1, &bad);
     if (bad)
         return 1;
+    long h_nnz = md->H_indptr[m];
+    md->H_indices = required(md, "H_indices", 1, h_nnz, 1, &bad);
+    md->H_data = required(md, "H_data", 0, h_nnz, 1, &bad);
+    if (bad)
+        return 1;
+    for (int a = 0; a < m; a++)
+        if (md->H_indptr[a] < 0 || md->H_indptr[a] > md->H_indptr[a + 1])
+            return fail(md, "data block: air balance rows out of order");
+    for (long k = 0; k < h_nnz; k++)
+        if (md->H_indices[k] < 0 || md->H_indices[k] >= size)
+            return fail(md, "data block: air balance column %d out of range", md->H_indices[k]);
     for (int i = 0; i < md->n_in; i++)
         if (md->films_air[i] < 0 || md->films_air[i] >= m)
             return fail(md, "data block: face %d faces zone %d of %d", i, md->films_air[i], m);
@@ -434,6 +447,11 @@ const double *bear_spread(const bear_model *md) { return md->spread; }
 #else
 #define BEAR_OPTIMISED "not optimised"
 #endif
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__AVX2__)
+#define BEAR_DISPATCH ", AVX2 where the processor has it"
+#else
+#define BEAR_DISPATCH ""
+#endif
 #if defined(__AVX512F__)
 #define BEAR_ISA "AVX-512"
 #elif defined(__AVX2__)
@@ -446,7 +464,10 @@ const double *bear_spread(const bear_model *md) { return md->spread; }
 #define BEAR_ISA "no x86 vector instructions"
 #endif
 
-const char *bear_build_info(void) { return "compiler " BEAR_COMPILER ", " BEAR_OPTIMISED ", " BEAR_ISA; }
+const char *bear_build_info(void)
+{
+    return "compiler " BEAR_COMPILER ", " BEAR_OPTIMISED ", " BEAR_ISA BEAR_DISPATCH;
+}
 
 static double sensible_heat_nonlinear(double m, double t)
 {
@@ -465,22 +486,6 @@ static int hour_of(double t, int n, double *share)
     long k = (long)h;
     *share = h - (double)k;
     return (int)(k % n);
-}
-
-/* sum_j a[j] x[j] in four running sums (one would serialise the additions). */
-static double dot(const double *a, const double *x, int count)
-{
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-    int j = 0;
-    for (; j + 4 <= count; j += 4) {
-        s0 += a[j] * x[j];
-        s1 += a[j + 1] * x[j + 1];
-        s2 += a[j + 2] * x[j + 2];
-        s3 += a[j + 3] * x[j + 3];
-    }
-    for (; j < count; j++)
-        s0 += a[j] * x[j];
-    return (s0 + s1) + (s2 + s3);
 }
 
 static double clip(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
@@ -638,7 +643,9 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
     }
     /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
     for (int a = 0; a < m; a++) {
-        double t0 = dot(md->H + (size_t)a * md->size, z, md->size);
+        double t0 = 0.0;
+        for (int32_t e = md->H_indptr[a]; e < md->H_indptr[a + 1]; e++)
+            t0 += md->H_data[e] * z[md->H_indices[e]];
         md->zone_c[a] = share[a] * (t_out - t0);
     }
     for (int a = 0; a < m; a++)
@@ -961,24 +968,63 @@ int bear_transition(bear_model *md, double dt, double *F)
 }
 
 /* y (copies x n) = M z_c for each copy c of z (copies x stride; its first `count` entries), M^T given (count x
- * n): sums of M's columns scaled by z, a column serving every copy while it is in cache, zeros of z skipped. */
-static void columns(const double *restrict mt, const double *restrict z, int stride, int count, int n, int copies,
-                    double *restrict y)
-{
-    for (size_t i = 0; i < (size_t)copies * n; i++)
-        y[i] = 0.0;
-    for (int j = 0; j < count; j++) {
-        const double *col = mt + (size_t)j * n;
-        for (int c = 0; c < copies; c++) {
-            double zj = z[(size_t)c * stride + j];
-            if (zj == 0.0)
-                continue;
-            double *yc = y + (size_t)c * n;
-            for (int i = 0; i < n; i++)
-                yc[i] += col[i] * zj;
-        }
+ * n): sums of M's columns scaled by z, four columns at a time (y is loaded and stored once per four), each group
+ * serving every copy while it is in cache, groups whose z are all zero skipped (nights, no occupants). */
+#define COLUMNS_BODY                                                                                           \
+    {                                                                                                          \
+        for (size_t i = 0; i < (size_t)copies * n; i++)                                                        \
+            y[i] = 0.0;                                                                                        \
+        int j = 0;                                                                                             \
+        for (; j + 4 <= count; j += 4) {                                                                       \
+            const double *restrict c0 = mt + (size_t)j * n, *restrict c1 = c0 + n, *restrict c2 = c1 + n,      \
+                                   *restrict c3 = c2 + n;                                                      \
+            for (int c = 0; c < copies; c++) {                                                                 \
+                const double *zc = z + (size_t)c * stride + j;                                                 \
+                double z0 = zc[0], z1 = zc[1], z2 = zc[2], z3 = zc[3];                                         \
+                if (z0 == 0.0 && z1 == 0.0 && z2 == 0.0 && z3 == 0.0)                                          \
+                    continue;                                                                                  \
+                double *restrict yc = y + (size_t)c * n;                                                       \
+                for (int i = 0; i < n; i++)                                                                    \
+                    yc[i] += c0[i] * z0 + c1[i] * z1 + c2[i] * z2 + c3[i] * z3;                                \
+            }                                                                                                  \
+        }                                                                                                      \
+        for (; j < count; j++) {                                                                               \
+            const double *col = mt + (size_t)j * n;                                                            \
+            for (int c = 0; c < copies; c++) {                                                                 \
+                double zj = z[(size_t)c * stride + j];                                                         \
+                if (zj == 0.0)                                                                                 \
+                    continue;                                                                                  \
+                double *yc = y + (size_t)c * n;                                                                \
+                for (int i = 0; i < n; i++)                                                                    \
+                    yc[i] += col[i] * zj;                                                                      \
+            }                                                                                                  \
+        }                                                                                                      \
     }
+
+static void columns_baseline(const double *restrict mt, const double *restrict z, int stride, int count, int n,
+                             int copies, double *restrict y) COLUMNS_BODY
+
+#if defined(__GNUC__) && defined(__x86_64__)
+/* The same loops compiled for AVX2 where the processor has it (checked at run time, so that the library
+ * assumes nothing beyond x86-64's baseline): twice the lanes, the same operations in the same order (ISO C
+ * forbids contracting them into fused multiply-adds), so the same numbers. */
+__attribute__((target("avx2"))) static void columns_avx2(const double *restrict mt, const double *restrict z,
+                                                          int stride, int count, int n, int copies,
+                                                          double *restrict y) COLUMNS_BODY
+
+static void columns(const double *mt, const double *z, int stride, int count, int n, int copies, double *y)
+{
+    static int avx2 = -1;
+    if (avx2 < 0)
+        avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
+    if (avx2)
+        columns_avx2(mt, z, stride, count, n, copies, y);
+    else
+        columns_baseline(mt, z, stride, count, n, copies, y);
 }
+#else
+#define columns columns_baseline
+#endif
 
 /* The F^T of a held or Pade step, or NULL for the modal product (or on failure, with the error set). */
 static const double *transposed(bear_model *md, double dt, int *failed)

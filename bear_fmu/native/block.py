@@ -95,6 +95,16 @@ def modal(model: BuildingModel, bc: np.ndarray) -> dict[str, np.ndarray] | None:
     return {"modal_lambda": lam, "modal_V": v, "modal_Vinv": vinv, "modal_Q": q}
 
 
+def _csr(name: str, matrix) -> dict[str, np.ndarray]:
+    """A matrix (dense or sparse) as the entries name_indptr, name_indices, name_data of its CSR form, exact
+    zeros left out."""
+    csr = sparse.csr_matrix(matrix)
+    csr.eliminate_zeros()
+    csr.sort_indices()
+    return {f"{name}_indptr": csr.indptr.astype(np.int32), f"{name}_indices": csr.indices.astype(np.int32),
+            f"{name}_data": csr.data.astype(np.float64)}
+
+
 def layout_table(model: BuildingModel) -> np.ndarray:
     """(blocks, 2) int32: each block's first index in z and its size, in `stepvector.BLOCKS` order."""
     return np.array([(first, size) for _, first, size, _, _ in model.layout.describe()], dtype=np.int32)
@@ -109,12 +119,7 @@ def _envelope_entries(model: BuildingModel) -> dict[str, np.ndarray]:
     e["flags"] = np.array([g._has_sun, has_solar, has_schedules, g._shared_hours], dtype=np.int32)
     if has_solar:
         e["sun_h"] = g._sun_h.reshape(g._solar_hours * 4, -1)
-    rows = g._face_rows if sparse.issparse(g._face_rows) else sparse.csr_matrix(g._face_rows)
-    rows = sparse.csr_matrix(rows)
-    rows.sort_indices()
-    e["face_indptr"] = rows.indptr.astype(np.int32)
-    e["face_indices"] = rows.indices.astype(np.int32)
-    e["face_data"] = rows.data.astype(np.float64)
+    e.update(_csr("face", g._face_rows))
     e["face_prefix"] = np.array([g._prefix], dtype=np.int32)
     n_in = g._inside.stop
     e["films_air"] = g._films_air.astype(np.int32)
@@ -126,7 +131,7 @@ def _envelope_entries(model: BuildingModel) -> dict[str, np.ndarray]:
     if g._forced is not None:
         e["film_eps"], e["film_hr"], e["forced"] = g._film_eps, g._film_hr, g._forced
     e["g_air"] = g.g_air
-    e["H"] = np.ascontiguousarray(g._H_T.T)
+    e.update(_csr("H", g._H_T.T))  # an air node's balance sees its neighbours and its own heat only
     if has_schedules:
         e["gains_h"] = g._gains_h
         e["occupants_h"] = g._occupants
@@ -151,16 +156,13 @@ def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) 
     lay = model.layout
     bc = continuous_inputs(model)
     held = [compact_transition(model, dt) for dt in held_dt]
-    heat = sparse.csr_matrix(heat_map(model))
-    heat.sort_indices()
     e: dict[str, np.ndarray] = {
         "dims": np.array([lay.n_states, lay.n_zones, lay.size, PHYSICS_CODES[model.settings.physics], len(held)],
                          dtype=np.int32),
         "layout": layout_table(model),
         "full_occ": np.asarray(model.full_occ, dtype=float),
         "A": model.ss.A, "Bc": bc,
-        "heat_indptr": heat.indptr.astype(np.int32), "heat_indices": heat.indices.astype(np.int32),
-        "heat_data": heat.data.astype(np.float64),
+        **_csr("heat", heat_map(model)),
         "spread": model.zone_spread(),
     }
     if held:
