@@ -188,7 +188,8 @@ def bench_memory(models: dict, budget: Budget) -> list[Row]:
                 f"traced memory growth from year 1 to year {years} of hourly native steps", "KiB", last - first, 0.0, 1)]
 
 
-RUNTIMES = ("pythonfmu", "native")
+RUNTIMES = ("pythonfmu", "native", "c")
+ENVELOPE_RUNTIMES = ("pythonfmu", "c")  # native: the pythonfmu runtime's slave core behind another FMI layer
 YEAR_S = 365 * 86400.0
 
 
@@ -351,11 +352,13 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
             samples = [vsteps * n * model.n_zones / s / 1e6 for s in _timed(run_vector, budget.repeats)]
             venv.close()
             rows.append(_row("envelope", case, f"vector env of {n}", "Mzone-steps/s", samples))
-        path = fmu_for(spec, "Hot_Dry", settings)
         span = "week" if budget.quick else "year"
-        rows.append(_row("envelope", case, f"hourly {span} through simulate_fmu", "s", fmu_year_s(path, budget)))
-        rows.append(_row("envelope", case, "FMPy step, all inputs set, all outputs read", "us",
-                         fmu_step_us(path, budget), 1.0, budget.bear_us, budget.bear_label))
+        for runtime in ENVELOPE_RUNTIMES:
+            path = fmu_for(spec, "Hot_Dry", settings, runtime=runtime)
+            rows.append(_row("envelope", case, f"hourly {span} through simulate_fmu ({runtime})", "s",
+                             fmu_year_s(path, budget)))
+            rows.append(_row("envelope", case, f"FMPy step, all inputs set, all outputs read ({runtime})", "us",
+                             fmu_step_us(path, budget), 1.0, budget.bear_us, budget.bear_label))
     return rows
 
 
@@ -435,6 +438,8 @@ SECTIONS: dict[str, Callable[[dict, Budget], list[Row]]] = {
 
 def environment_info() -> dict:
     """The machine, Python and package versions the figures were measured on."""
+    from fmu_build import c_runtime
+
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -450,7 +455,8 @@ def environment_info() -> dict:
         except metadata.PackageNotFoundError:
             versions[pkg] = None
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform(), "packages": versions, "c_step": build_info()}
+            "platform": platform.platform(), "packages": versions, "c_step": build_info(),
+            "c_fmu_flags": " ".join(c_runtime.CFLAGS)}
 
 
 def to_markdown(rows: list[Row], info: dict, quick: bool) -> str:
@@ -458,7 +464,7 @@ def to_markdown(rows: list[Row], info: dict, quick: bool) -> str:
     lines = ["# Speed table", "",
              f"Measured by `python validation/benchmark.py{' --quick' if quick else ''}` in one run on "
              f"{info['cpu']} ({info['cores']} cores), Python {info['python']}, the C step's library built by "
-             f"{info.get('c_step', 'nothing')}. "
+             f"{info.get('c_step', 'nothing')} and the c runtime's FMUs compiled with `{info.get('c_fmu_flags', '')}`. "
              "Median over repeats, spread = half the range. Ratios > 1 mean faster than the baseline named "
              "(for the scaling rows: cost relative to the smallest building).", ""]
     if quick:

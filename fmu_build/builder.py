@@ -1,15 +1,21 @@
 """Build BEAR building FMUs: a building, a weather source and model settings -> an FMI 2.0 co-simulation FMU.
 
-The FMU holds everything it runs on: in resources/ one Python package named after the FMU's content digest
-(so different FMUs never share module names in a process) with the model code (a copy of bear_fmu.model),
-the slave core (runtime/slave.py), the building spec, the settings and the hourly weather; and one of two
-runtimes, the FMI layer between the host and that core:
+The FMU holds everything it runs on. Under the two Python runtimes: in resources/ one Python package named after
+the FMU's content digest (so different FMUs never share module names in a process) with the model code (a copy of
+bear_fmu.model), the slave core (runtime/slave.py), the building spec, the settings and the hourly weather; and
+the FMI layer between the host and that core. The runtimes:
 - "pythonfmu" (the default): the FMU is built by pythonfmu's FmuBuilder, with its shipped binaries, around
   runtime/pythonfmu_slave.py's Fmi2Slave (entry module <package>_fmi2). pythonfmu's library cannot answer
   fmi2Error: bad input is refused at set time and answered with fmi2Discard at the next doStep.
 - "native": the project's C layer (native/bear_fmi2.c, compiled here) answers fmi2Error at the faulty call
   and reads and writes the core's arrays without a Python call.
-Both expose the same variables (runtime/layout.py) and the same modelDescription.xml (model_description.py).
+- "c": no Python at all (c_runtime.py): the C layer c_runtime/fmi2_c.c over the C step bear_fmu/native/bear_step.c,
+  its binary needing libc and libm only, its sources in sources/ (so `fmpy compile` rebuilds it elsewhere), and
+  in resources/ one data block per physics, the hourly weather and a text config instead of the Python package.
+  The parameters that change the building's network (U-values, shgc, ground_weight, full_occ...) keep their
+  build-time values there.
+All three expose the same variables (runtime/layout.py) and the same modelDescription.xml (model_description.py;
+the c runtime's adds its SourceFiles).
 An FMU built with the "envelope" physics carries the building's envelope data, gains schedules and solar
 geometry for its weather (`bear_fmu.energyplus.envelope.load_envelope_building`, one EnergyPlus year run,
 cached) and can also run paper or classic; other FMUs offer paper and classic.
@@ -43,10 +49,12 @@ from bear_fmu.model import BuildingModel, BuildingSpec, ModelSettings
 from bear_fmu.model.boundary import YEAR_S
 from bear_fmu.model.envelope import ENVELOPE_KEY, SCHEDULES_KEY, SOLAR_KEY
 from bear_fmu.model.settings import U_NAMES
+from bear_fmu.native import block as native_block
 from bear_fmu.weather import Weather, WeatherSeries, ground_temperatures, read_epw, resolve_weather
 
+from . import c_runtime
 from .model_description import Header, check_generated, model_description
-from .native import SOURCE as NATIVE_SOURCE, fmi_platform, native_library
+from .native import FMI_HEADER, SOURCE as NATIVE_SOURCE, fmi_platform, native_library
 from .runtime.layout import ENVELOPE, WEATHER_COLUMNS, build_layout
 
 FORMAT = 1  # version of the FMU's file layout and config, part of every digest
@@ -55,7 +63,7 @@ FMU_PHYSICS = ("paper", "classic", ENVELOPE)
 # What the envelope physics needs in BuildingSpec.extra (a spec without them cannot run it in an FMU).
 ENVELOPE_EXTRA = (ENVELOPE_KEY, SCHEDULES_KEY, SOLAR_KEY)
 DEFAULT_WEATHER = "Hot_Dry"
-RUNTIMES = ("pythonfmu", "native")
+RUNTIMES = ("pythonfmu", "native", "c")
 DEFAULT_RUNTIME = "pythonfmu"
 RUNTIME_DIR = Path(__file__).resolve().parent / "runtime"
 RUNTIME_ONLY = {"pythonfmu_slave.py": "pythonfmu"}  # runtime/ modules that one runtime alone runs
@@ -93,7 +101,7 @@ class PreparedFmu:
 
     @property
     def runtime(self) -> str:
-        """The FMU's runtime: "pythonfmu" or "native"."""
+        """The FMU's runtime: "pythonfmu", "native" or "c"."""
         return self.config["runtime"]
 
 
@@ -115,10 +123,23 @@ def _code_files(runtime: str) -> list[tuple[str, Path]]:
     return files
 
 
+def _digested_files(runtime: str) -> list[tuple[str, Path]]:
+    """(name, file) of everything an FMU of this runtime is made by: the code it runs, and for the c runtime the
+    Python that writes its variables and data blocks."""
+    if runtime == "native":
+        return _code_files(runtime) + [("native", NATIVE_SOURCE), ("fmi2_c.h", FMI_HEADER)]
+    if runtime == "c":
+        return ([("layout.py", RUNTIME_DIR / "layout.py")]
+                + [(f"model/{p.name}", p) for p in sorted(MODEL_DIR.glob("*.py"))]
+                + [("block.py", Path(native_block.__file__)), ("c_runtime.py", Path(c_runtime.__file__))]
+                + [(f"sources/{name}", path) for name, path in c_runtime.sources()])
+    return _code_files(runtime)
+
+
 def code_digest(runtime: str = DEFAULT_RUNTIME) -> str:
     """sha256 of an FMU's code (Python, and the C layer or pythonfmu's version) and the file-layout version."""
     h = hashlib.sha256(f"bear-fmu FMU format {FORMAT}, runtime {runtime}\n".encode())
-    for name, path in _code_files(runtime) + ([("native", NATIVE_SOURCE)] if runtime == "native" else []):
+    for name, path in _digested_files(runtime):
         h.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     if runtime == "pythonfmu":  # its library and base class go into the FMU
         h.update(f"pythonfmu {pythonfmu.__version__}".encode())
@@ -223,6 +244,19 @@ def _native_entries(prepared: PreparedFmu, xml: bytes) -> list[Entry]:
         (f"resources/{prepared.package}/{name}", data, False) for name, data in _package_files(prepared)]
 
 
+def _c_entries(prepared: PreparedFmu, xml: bytes) -> list[Entry]:
+    """The c-runtime FMU: its library, config, weather and data blocks, and the C sources."""
+    platform_dir, suffix = fmi_platform()
+    config = prepared.config
+    return [("modelDescription.xml", xml, False),
+            (f"binaries/{platform_dir}/{prepared.model_identifier}{suffix}", c_runtime.c_library().read_bytes(), True),
+            (f"resources/{c_runtime.CONFIG_FILE}", c_runtime.config_text(config), False),
+            (f"resources/{c_runtime.WEATHER_FILE}",
+             c_runtime.weather_bytes(prepared.hourly, config["weather"]["ground"]), False)] + [
+        (f"resources/{name}", data, False) for name, data in c_runtime.blocks(config)] + [
+        (f"sources/{name}", path.read_bytes(), False) for name, path in c_runtime.sources()]
+
+
 @contextmanager
 def _private_imports(folder: Path, names: tuple[str, ...]) -> Iterator[None]:
     """Imports of these top-level names (and their submodules) from folder, undone on leaving.
@@ -269,15 +303,17 @@ def fmu_bytes(prepared: PreparedFmu) -> bytes:
     """The FMU archive."""
     config = prepared.config
     spec, settings = config["spec"], config["settings"]
-    tool = f"pythonfmu {pythonfmu.__version__}" if prepared.runtime == "pythonfmu" else "native C runtime"
+    tool = {"pythonfmu": f"pythonfmu {pythonfmu.__version__}", "native": "native C runtime",
+            "c": "c runtime: C99, libc and libm only"}[prepared.runtime]
     header = Header(
         model_name=spec["name"], model_identifier=prepared.model_identifier, guid=config["guid"],
         description=(f"BEAR building {spec['name']}: {len(config['zones'])} zones, {settings['physics']} physics, "
                      f"weather {config['weather']['file']}"),
         generation_tool=f"bear-fmu {bear_fmu.__version__} ({tool})", stop_time=YEAR_S,
         step_size=float(settings["dt"]))
-    xml = model_description(build_layout(config), header, config["physics_names"])
-    entries = _pythonfmu_entries if prepared.runtime == "pythonfmu" else _native_entries
+    sources = c_runtime.compiled_sources() if prepared.runtime == "c" else ()
+    xml = model_description(build_layout(config), header, config["physics_names"], sources)
+    entries = {"pythonfmu": _pythonfmu_entries, "native": _native_entries, "c": _c_entries}[prepared.runtime]
     return _zip(entries(prepared, xml))
 
 
@@ -287,7 +323,7 @@ def build_fmu(source: BuildingSource, weather: WeatherSource = DEFAULT_WEATHER,
     """Build the FMU of a building (prototype name, IDF/epJSON, table report or spec) with a weather source.
 
     out_path defaults to <model identifier>.fmu in the current folder; written atomically. ground: 12 monthly
-    ground temperatures (degC), else BEAR's table or the EPW's. runtime: "pythonfmu" or "native" (see above).
+    ground temperatures (degC), else BEAR's table or the EPW's. runtime: "pythonfmu", "native" or "c" (see above).
     The envelope physics needs a prototype name, IDF or epJSON (run through EnergyPlus once for this weather
     and ground, cached) or a spec from `load_envelope_building` for this weather.
     """

@@ -43,8 +43,8 @@ def main_build(argv: Sequence[str] | None = None) -> int:
                         help="FMU file (default <building>.fmu); with --all a folder (default fmus)")
     parser.add_argument("--all", action="store_true", help="build the 16 BEAR prototypes into the --out folder")
     parser.add_argument("--runtime", choices=RUNTIMES, default=DEFAULT_RUNTIME,
-                        help=f"the FMI layer: pythonfmu's library and Fmi2Slave, or the project's C layer "
-                        f"(default {DEFAULT_RUNTIME})")
+                        help=f"the FMI layer: pythonfmu's library and Fmi2Slave, the project's C layer over the "
+                        f"Python core (native), or self-contained C needing no Python (c) (default {DEFAULT_RUNTIME})")
     parser.add_argument("--set", dest="settings", action="append", type=_assignment, default=[],
                         metavar="NAME=VALUE", help="a model setting, e.g. physics=classic or physics=paper "
                         "(default: envelope, one EnergyPlus year run per building and weather, cached, where the "

@@ -1,13 +1,15 @@
 """modelDescription.xml of a BEAR building FMU (FMI 2.0 co-simulation), written from its layout.
 
-Both runtimes ship `model_description`'s document. pythonfmu's FmuBuilder writes its own, which lacks units,
-bounds, declared types, a DefaultExperiment and the ModelStructure's dependencies and InitialUnknowns;
-`check_generated` first confirms it declares exactly the layout's variables, then the builder replaces it.
+Every runtime ships `model_description`'s document (the c runtime's names its C sources in SourceFiles).
+pythonfmu's FmuBuilder writes its own, which lacks units, bounds, declared types, a DefaultExperiment and the
+ModelStructure's dependencies and InitialUnknowns; `check_generated` first confirms it declares exactly the
+layout's variables, then the builder replaces it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from xml.dom import minidom
 from xml.etree.ElementTree import Element, SubElement, fromstring, tostring
@@ -75,20 +77,26 @@ def _unknowns(parent: Element, variables: list[Variable], layout: Layout, initia
                                        "dependencies": " ".join(str(layout.index[d] + 1) for d in deps)})
 
 
-def model_description(layout: Layout, header: Header, physics_names: list[str]) -> bytes:
-    """The XML document, UTF-8."""
+def model_description(layout: Layout, header: Header, physics_names: list[str],
+                      source_files: Sequence[str] = ()) -> bytes:
+    """The XML document, UTF-8; source_files: the C files in the FMU's sources/ a build compiles (none: no
+    SourceFiles element)."""
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": header.model_name, "guid": header.guid,
         "description": header.description, "generationTool": header.generation_tool,
         "variableNamingConvention": "structured",
     })
-    SubElement(root, "CoSimulation", {
+    cosim = SubElement(root, "CoSimulation", {
         "modelIdentifier": header.model_identifier, "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
         "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false",
     })
+    if source_files:
+        files = SubElement(cosim, "SourceFiles")
+        for name in source_files:
+            SubElement(files, "File", {"name": name})
     units = SubElement(root, "UnitDefinitions")
     for name, base in UNITS.items():
         unit = SubElement(units, "Unit", {"name": name})

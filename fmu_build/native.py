@@ -19,6 +19,7 @@ from pathlib import Path
 from bear_fmu.cache import cache_dir
 
 SOURCE = Path(__file__).resolve().parent / "native" / "bear_fmi2.c"
+FMI_HEADER = Path(__file__).resolve().parent / "c_runtime" / "fmi2_c.h"  # the FMI 2.0 declarations both C layers use
 CFLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden")
 
 
@@ -50,14 +51,15 @@ def native_library() -> Path:
                                "development package (e.g. python3-dev)")
     compiler = _compiler()
     extra = ("-undefined", "dynamic_lookup") if sys.platform == "darwin" else ()
-    key = hashlib.sha256(SOURCE.read_bytes() + repr((compiler, CFLAGS, extra)).encode()).hexdigest()[:16]
+    key = hashlib.sha256(SOURCE.read_bytes() + FMI_HEADER.read_bytes()
+                         + repr((compiler, CFLAGS, extra)).encode()).hexdigest()[:16]
     target = cache_dir() / "native" / f"bear_fmi2-{key}{suffix}"
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=suffix)
     os.close(fd)
-    command = [*compiler, *CFLAGS, *extra, f"-I{include}", str(SOURCE), "-o", tmp]
+    command = [*compiler, *CFLAGS, *extra, f"-I{include}", f"-I{FMI_HEADER.parent}", str(SOURCE), "-o", tmp]
     try:
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:

@@ -30,8 +30,10 @@ def test_quick_benchmark_produces_every_row(tmp_path):
         assert {r["metric"] for r in envelope} == {"model step with node heat", "C step with node heat",
                                                   "C step at a new step size (its first step)", "native env step",
                                                   *(f"vector env of {n}" for n in benchmark.ENVELOPE_VECTOR_SIZES),
-                                                  "hourly week through simulate_fmu",
-                                                  "FMPy step, all inputs set, all outputs read"}
+                                                  *(f"hourly week through simulate_fmu ({r})"
+                                                    for r in benchmark.ENVELOPE_RUNTIMES),
+                                                  *(f"FMPy step, all inputs set, all outputs read ({r})"
+                                                    for r in benchmark.ENVELOPE_RUNTIMES)}
     for n in benchmark.SCALING_ZONES:
         assert ("scaling", f"grid, {n} zones", "model step") in keys
         assert ("scaling", f"grid, {n} zones", "FMU step (pythonfmu)") in keys

@@ -29,6 +29,8 @@ from fmu_build.runtime.layout import build_layout
 from fmu_helpers import (WEATHER, assert_valid_fmu, fmu_package, fmus_on_demand, native_model, run_console,
                          table_building, weather_series, zone_names)
 
+SELF_CONTAINED = "c"  # the runtime without Python
+
 DAY = 86400.0
 M = 18  # zones of the medium office
 FMI2_OK, FMI2_DISCARD, FMI2_ERROR = 0, 2, 3
@@ -108,7 +110,12 @@ def test_model_description(office_fmu, office, runtime):
     identifier = root.find("CoSimulation").get("modelIdentifier")
     assert f"binaries/{platform_dir}/{identifier}{suffix}" in names
     assert f"({runtime}" in root.get("generationTool")
-    assert fmu_package(office_fmu).startswith("bearfmu_")
+    if runtime == SELF_CONTAINED:  # no Python in it: its C sources instead, listed for tools that compile them
+        assert not any(n.endswith(".py") for n in names)
+        listed = {f.get("name") for f in root.iter("File")}
+        assert listed and all(f"sources/{name}" in names for name in listed)
+    else:
+        assert fmu_package(office_fmu).startswith("bearfmu_")
     assert ("resources/slavemodule.txt" in names) == (runtime == "pythonfmu")
 
 
@@ -222,7 +229,9 @@ def test_embedded_weather_is_the_weather_file_at_the_step_start(office, office_f
     np.testing.assert_allclose(frame[expected.columns].to_numpy(), expected.to_numpy(), rtol=0, atol=1e-9)
 
 
-def test_parameters_apply_at_initialization(office, office_fmu):
+def test_parameters_apply_at_initialization(office, office_fmu, runtime):
+    if runtime == SELF_CONTAINED:
+        pytest.skip("the c runtime fixes the network's parameters at build (tests/test_fmu_c.py: their refusal)")
     settings = ModelSettings(physics="classic", shgc=0.3, ground_weight=0.4, max_power=6000.0,
                              full_occ=tuple(float(i % 4) for i in range(M)))
     starts = {"physics": "classic", "shgc": 0.3, "ground_weight": 0.4, "max_power": 6000.0,
@@ -278,13 +287,18 @@ def test_runtimes_give_the_same_numbers(office_fmus):
     for runtime in RUNTIMES:
         with FmuStepper(office_fmus(runtime), INPUTS, OUTPUTS) as fmu:
             runs.append(_trajectory(fmu, commands, h=1800.0))
-    assert np.array_equal(runs[0], runs[1])
+    assert np.array_equal(runs[0], runs[1])  # the same numpy step behind both
+    for run in runs[2:]:  # the C step, its own discretisation of 1800 s: the same to round-off
+        np.testing.assert_allclose(run, runs[0], rtol=1e-10, atol=0)
 
 
 def test_instances_and_buildings_are_independent(shared_dir, office_fmu, runtime, tmp_path):
     small = table_building(shared_dir, "OfficeSmall")
     small_fmu = build_fmu(small, WEATHER, None, tmp_path / "OfficeSmall.fmu", runtime=runtime)
-    assert fmu_package(small_fmu) != fmu_package(office_fmu)
+    if runtime == SELF_CONTAINED:
+        assert read_model_description(str(small_fmu)).guid != read_model_description(str(office_fmu)).guid
+    else:
+        assert fmu_package(small_fmu) != fmu_package(office_fmu)
     m_small = len(small.zones)
     commands = _commands(48, seed=2)
     alone = [None, None]

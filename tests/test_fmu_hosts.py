@@ -42,7 +42,7 @@ def _libpython() -> str:
 
 # pythonfmu 0.7.0's library writes into freed memory in the exit handlers of a non-Python host process
 # (see tests/c_host/step_fmu.c): its host ends with _exit() once every FMI call has succeeded.
-QUICK_EXIT = {"pythonfmu": ["--quick-exit"], "native": []}
+QUICK_EXIT = {"pythonfmu": ["--quick-exit"], "native": [], "c": []}
 
 
 @pytest.mark.parametrize("runtime", RUNTIMES)
@@ -77,10 +77,11 @@ def test_c_host_gets_the_numbers_fmpy_gets(office_fmus, runtime, tmp_path):
     assert np.array_equal(from_c, from_fmpy)
 
 
-def test_thermostat_container_holds_the_zone_near_setpoint(office_fmus, tmp_path):
+@pytest.mark.parametrize("runtime", [DEFAULT_RUNTIME, "c"])  # two pythonfmu FMUs in one process; one with no Python
+def test_thermostat_container_holds_the_zone_near_setpoint(office_fmus, tmp_path, runtime):
     from pythonfmu import FmuBuilder
 
-    office_fmu = office_fmus(DEFAULT_RUNTIME)  # two pythonfmu FMUs in one container process
+    office_fmu = office_fmus(runtime)
     work = tmp_path / "container"
     work.mkdir()
     FmuBuilder.build_FMU(HERE / "fixtures" / "thermostat" / "thermostat.py", dest=work)

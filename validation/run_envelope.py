@@ -30,6 +30,7 @@ from bear_fmu.cache import atomic_write_text
 from bear_fmu.energyplus.protocols import WARMUP_DAYS, Period
 from bear_fmu.validation.sweep import Matrix, run_matrix
 from bear_fmu.weather import WEATHER_DIR_ENV
+from fmu_build.builder import DEFAULT_RUNTIME, RUNTIMES
 
 BUILDINGS = ("OfficeSmall", "OfficeMedium", "RetailStandalone", "SchoolPrimary", "Warehouse")
 CLIMATES = ("Chicago", "Hot_Dry", "Hot_Humid")
@@ -47,11 +48,11 @@ TARGETS = {  # the issue's targets per protocol: summary column -> (limit, aim);
 SWING = (0.7, 1.4)  # the daily swing ratio's target range, every protocol
 
 
-def matrix(quick: bool = False) -> Matrix:
-    """The committed matrix (or its quick OfficeSmall-in-Hot_Dry part)."""
+def matrix(quick: bool = False, runtime: str = "pythonfmu") -> Matrix:
+    """The committed matrix (or its quick OfficeSmall-in-Hot_Dry part), its FMUs of this runtime."""
     buildings, climates = (("OfficeSmall",), ("Hot_Dry",)) if quick else (BUILDINGS, CLIMATES)
     return Matrix(buildings, climates, PROTOCOLS, Period.parse("01-01:12-31"), physics=("envelope", "classic"),
-                  spinup_days=WARMUP_DAYS, control_step=CONTROL_STEP)
+                  spinup_days=WARMUP_DAYS, control_step=CONTROL_STEP, runtime=runtime)
 
 
 def with_errors(table: pd.DataFrame) -> pd.DataFrame:
@@ -131,12 +132,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="output folder (default validation/results/envelope)")
     parser.add_argument("--quick", action="store_true", help="OfficeSmall, Hot_Dry only")
+    parser.add_argument("--runtime", default=DEFAULT_RUNTIME, choices=RUNTIMES,
+                        help="the FMUs' runtime (default pythonfmu, as committed)")
     args = parser.parse_args(argv)
     shared_weather = ROOT.parent / "shared" / "weather"
     if shared_weather.is_dir():
         os.environ.setdefault(WEATHER_DIR_ENV, str(shared_weather))
-    command = "python validation/run_envelope.py" + (" --quick" if args.quick else "")
-    table = with_errors(run_matrix(matrix(args.quick), args.out, jobs=args.jobs, reports=False, command=command))
+    command = ("python validation/run_envelope.py" + (" --quick" if args.quick else "")
+               + ("" if args.runtime == DEFAULT_RUNTIME else f" --runtime {args.runtime}"))
+    table = with_errors(run_matrix(matrix(args.quick, args.runtime), args.out, jobs=args.jobs, reports=False, command=command))
     table["targets"] = [verdict(r) if r["physics"] == "envelope" and not isinstance(r["error"], str) else ""
                         for r in table.to_dict("records")]
     atomic_write_text(args.out / "targets.md", targets_markdown(table, command))

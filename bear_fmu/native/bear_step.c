@@ -629,7 +629,9 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
             if (md->vent_stack != NULL) {
                 double dt = fabs(t_v - t_out);
                 double c_d = isnan(md->vent_discharge[v]) ? 0.40 + 0.0045 * dt : md->vent_discharge[v];
-                g = hypot(g, c_d * md->vent_stack[(size_t)k * nv + v] * sqrt(dt / (t_v + KELVIN)));
+                /* sqrt(a^2 + b^2), not hypot: libm's hypot would ask for a glibc of 2022 (2.35) */
+                double stack = c_d * md->vent_stack[(size_t)k * nv + v] * sqrt(dt / (t_v + KELVIN));
+                g = sqrt(g * g + stack * stack);
             }
             flow[md->vent_zone[v]] += runs ? g : 0.0;
         }

@@ -22,8 +22,9 @@ PAPER_CONTROL_HOURS = (8, 15)
 @dataclass(frozen=True)
 class Case:
     """A validation case: building (type or model path), weather (name or EPW path), protocol, period, step (s),
-    the physics to run (paper, classic, envelope), the warm-up days left out of the metrics and the spin-up
-    days (the first day's inputs run that many times before the period, as EnergyPlus's warm-up)."""
+    the physics to run (paper, classic, envelope), the warm-up days left out of the metrics, the spin-up
+    days (the first day's inputs run that many times before the period, as EnergyPlus's warm-up) and the FMU's
+    runtime (fmu_build.builder.RUNTIMES)."""
 
     building: str
     weather: str
@@ -33,6 +34,7 @@ class Case:
     physics: tuple[str, ...] = PHYSICS
     warmup_days: float = 7.0
     spinup_days: int = 0
+    runtime: str = "pythonfmu"  # fmu_build.builder.DEFAULT_RUNTIME (not imported here: it loads pythonfmu)
 
     @property
     def label(self) -> str:
@@ -122,7 +124,7 @@ def run_case(case: Case, out: str | Path | None = None, *, cache: bool = True, f
     for physics in case.physics:
         settings = _settings(physics, case.step)
         model_spec = physics_spec(case, physics, spec, ground, cache)
-        fmu = fmu_for(model_spec, weather, settings, cache=cache, ground=ground)
+        fmu = fmu_for(model_spec, weather, settings, cache=cache, ground=ground, runtime=case.runtime)
         comparisons.append(compare(trace, model_spec, settings, fmu, case.warmup_days, time_zone, case.spinup_days))
     result = CaseResult(case, trace, comparisons, notes)
     if out is not None:

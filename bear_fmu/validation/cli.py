@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from bear_fmu.validation.cases import PHYSICS, Case, run_case
 from bear_fmu.energyplus.protocols import PROTOCOL_LABELS, ControlSchedule, Period, Protocol
+from fmu_build.builder import DEFAULT_RUNTIME, RUNTIMES
 
 if TYPE_CHECKING:
     from bear_fmu.validation.sweep import Matrix
@@ -28,6 +29,8 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cooling", type=float, default=24.0, help="ideal-loads cooling setpoint, degC (default 24)")
     parser.add_argument("--setpoint", type=float, default=None,
                         help="one ideal-loads setpoint for heating and cooling, degC (the paper's 22)")
+    parser.add_argument("--runtime", default=DEFAULT_RUNTIME, choices=RUNTIMES,
+                        help="the FMUs' runtime (default pythonfmu; c: the self-contained C FMU)")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--no-cache", action="store_true", help="run EnergyPlus and build FMUs afresh")
     parser.add_argument("--no-figures", action="store_true", help="tables only")
@@ -66,7 +69,7 @@ def main_validate(argv: Sequence[str] | None = None) -> int:
     try:
         protocol = Protocol.from_label(args.protocol, heating, cooling, control)
         case = Case(args.building, args.weather, protocol, Period.parse(args.period), args.step,
-                    _physics(args.physics), args.warmup_days, args.spinup_days)
+                    _physics(args.physics), args.warmup_days, args.spinup_days, args.runtime)
         result = run_case(case, args.out, cache=not args.no_cache, figures=not args.no_figures,
                           export_trace=not args.no_trace, progress=True)
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
@@ -93,8 +96,7 @@ def sweep_command(matrix: Matrix) -> str:
     return (f"bear-fmu sweep --buildings {names(matrix.buildings)} --weathers {names(matrix.climates)} "
             f"--protocols {','.join(matrix.protocols)} --period {matrix.period} --physics {','.join(matrix.physics)} "
             f"--step {matrix.step:g} --warmup-days {matrix.warmup_days:g} --spinup-days {matrix.spinup_days} "
-            f"--heating {matrix.heating:g} "
-            f"--cooling {matrix.cooling:g} --out DIR")
+            f"--heating {matrix.heating:g} --cooling {matrix.cooling:g} --runtime {matrix.runtime} --out DIR")
 
 
 def main_sweep(argv: Sequence[str] | None = None) -> int:
@@ -116,7 +118,8 @@ def main_sweep(argv: Sequence[str] | None = None) -> int:
 
     try:
         matrix = Matrix(split(args.buildings), split(args.weathers), split(args.protocols), Period.parse(args.period),
-                        _physics(args.physics), args.step, args.warmup_days, heating, cooling, args.spinup_days)
+                        _physics(args.physics), args.step, args.warmup_days, heating, cooling, args.spinup_days,
+                        runtime=args.runtime)
         matrix.cases()  # checks the protocol labels before any process starts
     except ValueError as exc:
         print(f"bear-fmu sweep: {exc}", file=sys.stderr)

@@ -59,6 +59,7 @@ class Matrix:
     cooling: float = 24.0
     spinup_days: int = 0
     control_step: float | None = None  # s: the step of the protocols with HVAC (None: `step`)
+    runtime: str = "pythonfmu"  # the FMUs' runtime (Case.runtime)
 
     def step_of(self, protocol: Protocol) -> float:
         """The step of a protocol's cases (s)."""
@@ -71,7 +72,7 @@ class Matrix:
         for b, w, p in itertools.product(self.buildings, self.climates, self.protocols):
             protocol = Protocol.from_label(p, self.heating, self.cooling)
             cases.append(Case(b, w, protocol, self.period, self.step_of(protocol), self.physics, self.warmup_days,
-                              self.spinup_days))
+                              self.spinup_days, self.runtime))
         return cases
 
 

@@ -25,35 +25,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define EXPORT __attribute__((visibility("default")))
 
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
-typedef struct {
-    const fmi2CallbackLogger logger;
-    const fmi2CallbackAllocateMemory allocateMemory;
-    const fmi2CallbackFreeMemory freeMemory;
-    const fmi2StepFinished stepFinished;
-    const fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+/* The FMI 2.0 types and function declarations, shared with the c runtime's layer. */
+#include "fmi2_c.h"
 
 /* Causality codes of the slave's `kinds` array. */
 enum { KIND_OUTPUT = 0, KIND_INPUT = 1, KIND_PARAMETER = 2 };
@@ -327,11 +301,11 @@ static int bind_slave(Instance *inst)
     return 1;
 }
 
-EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+FMI2_EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 
-EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+FMI2_EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn)
 {
@@ -387,7 +361,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     return inst;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c)
+FMI2_EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     Instance *inst = c;
     if (inst == NULL) return;
@@ -397,7 +371,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
     free_instance(inst);
 }
 
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+FMI2_EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                       const fmi2String categories[])
 {
     (void)nCategories;
@@ -420,7 +394,7 @@ static fmi2Status wrong_mode(Instance *inst, const char *function)
     return fail(inst, fmi2Error, "%s is not allowed in %s mode", function, mode_name(inst->mode));
 }
 
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+FMI2_EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                       fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Instance *inst = c;
@@ -432,7 +406,7 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
     return call_method(inst, "setup_experiment", "fmi2SetupExperiment", "(d)", startTime);
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     Instance *inst = c;
     if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst, "fmi2EnterInitializationMode");
@@ -440,7 +414,7 @@ EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     Instance *inst = c;
     if (inst->mode != MODE_INITIALIZATION) return wrong_mode(inst, "fmi2ExitInitializationMode");
@@ -452,7 +426,7 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     return status;
 }
 
-EXPORT fmi2Status fmi2Terminate(fmi2Component c)
+FMI2_EXPORT fmi2Status fmi2Terminate(fmi2Component c)
 {
     Instance *inst = c;
     if (inst->mode != MODE_STEP && inst->mode != MODE_INITIALIZATION) return wrong_mode(inst, "fmi2Terminate");
@@ -460,7 +434,7 @@ EXPORT fmi2Status fmi2Terminate(fmi2Component c)
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2Reset(fmi2Component c)
+FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance *inst = c;
     fmi2Status status = call_method(inst, "reset", "fmi2Reset", NULL);
@@ -472,7 +446,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
     return status;
 }
 
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                              fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     Instance *inst = c;
@@ -489,7 +463,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     return status;
 }
 
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
+FMI2_EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
 {
     return fail(c, fmi2Error, "fmi2CancelStep: doStep never runs asynchronously here");
 }
@@ -525,7 +499,7 @@ static fmi2Status refresh_outputs(Instance *inst)
     return status;
 }
 
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
     Instance *inst = c;
     for (size_t i = 0; i < nvr; i++) {
@@ -539,7 +513,7 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
     Instance *inst = c;
     for (size_t i = 0; i < nvr; i++) {
@@ -604,38 +578,38 @@ static fmi2Status set_ints(Instance *inst, const fmi2ValueReference vr[], size_t
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+FMI2_EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
     Instance *inst = c;
     return get_ints(inst, vr, nvr, value, 0, inst->n_integer, "fmi2GetInteger", "Integer");
 }
 
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+FMI2_EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
     Instance *inst = c;
     return set_ints(inst, vr, nvr, value, 0, inst->n_integer, "fmi2SetInteger", "Integer");
 }
 
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+FMI2_EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     Instance *inst = c;
     return get_ints(inst, vr, nvr, value, inst->n_integer, inst->n_boolean, "fmi2GetBoolean", "Boolean");
 }
 
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+FMI2_EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
     Instance *inst = c;
     return set_ints(inst, vr, nvr, value, inst->n_integer, inst->n_boolean, "fmi2SetBoolean", "Boolean");
 }
 
-EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+FMI2_EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
     (void)value;
     if (nvr == 0) return fmi2OK;
     return fail(c, fmi2Error, "fmi2GetString: %u is not the value reference of a String (this FMU has none)", vr[0]);
 }
 
-EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+FMI2_EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
     (void)value;
     if (nvr == 0) return fmi2OK;
@@ -645,7 +619,7 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
 /* ------------------------------------------------------------------------------------------------ */
 /* FMU state: a Python bytes object made by the slave (so serialising it is a copy)                  */
 
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
+FMI2_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     Instance *inst = c;
     PyGILState_STATE gil = PyGILState_Ensure();
@@ -664,7 +638,7 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
     return status;
 }
 
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+FMI2_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     Instance *inst = c;
     if (state == NULL) return fail(inst, fmi2Error, "fmi2SetFMUstate: no state given");
@@ -673,7 +647,7 @@ EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
     return status;
 }
 
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+FMI2_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     (void)c;
     if (state == NULL || *state == NULL) return fmi2OK;
@@ -684,7 +658,7 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
+FMI2_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     if (state == NULL) return fail(c, fmi2Error, "fmi2SerializedFMUstateSize: no state given");
     PyGILState_STATE gil = PyGILState_Ensure();
@@ -693,7 +667,7 @@ EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
+FMI2_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size)
 {
     if (state == NULL) return fail(c, fmi2Error, "fmi2SerializeFMUstate: no state given");
     PyGILState_STATE gil = PyGILState_Ensure();
@@ -704,7 +678,7 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+FMI2_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                           fmi2FMUstate *state)
 {
     Instance *inst = c;
@@ -724,7 +698,7 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
 /* ------------------------------------------------------------------------------------------------ */
 /* Not supported / status inquiry                                                                   */
 
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+FMI2_EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                                const fmi2ValueReference z[], size_t nz, const fmi2Real dv[],
                                                fmi2Real dz[])
 {
@@ -732,48 +706,48 @@ EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueR
     return fail(c, fmi2Error, "fmi2GetDirectionalDerivative is not provided");
 }
 
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+FMI2_EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                               const fmi2Integer order[], const fmi2Real value[])
 {
     (void)vr; (void)nvr; (void)order; (void)value;
     return fail(c, fmi2Error, "fmi2SetRealInputDerivatives: inputs are held constant over a step");
 }
 
-EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+FMI2_EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                                const fmi2Integer order[], fmi2Real value[])
 {
     (void)vr; (void)nvr; (void)order; (void)value;
     return fail(c, fmi2Error, "fmi2GetRealOutputDerivatives is not provided");
 }
 
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+FMI2_EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
     if (s != fmi2DoStepStatus) return fail(c, fmi2Discard, "fmi2GetStatus: only fmi2DoStepStatus is known");
     *value = fmi2OK;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+FMI2_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
     if (s != fmi2LastSuccessfulTime) return fail(c, fmi2Discard, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is known");
     *value = ((Instance *)c)->last_time;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+FMI2_EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
     (void)s; (void)value;
     return fail(c, fmi2Discard, "fmi2GetIntegerStatus: no integer status");
 }
 
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+FMI2_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
     if (s != fmi2Terminated) return fail(c, fmi2Discard, "fmi2GetBooleanStatus: only fmi2Terminated is known");
     *value = 0;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+FMI2_EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
     (void)s; (void)value;
     return fail(c, fmi2Discard, "fmi2GetStringStatus: no string status");

@@ -17,23 +17,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef void *Component;
-typedef void (*Logger)(void *, const char *, int, const char *, const char *, ...);
-typedef struct {
-    Logger logger;
-    void *(*allocate)(size_t, size_t);
-    void (*free)(void *);
-    void (*step_finished)(void *, int);
-    void *env;
-} Callbacks;
+#include "fmi2_host.h"
 
-typedef Component (*Instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int);
-typedef int (*SetupExperiment)(Component, int, double, double, int, double);
-typedef int (*ModeChange)(Component);
 typedef int (*SetReal)(Component, const unsigned *, size_t, const double *);
 typedef int (*GetReal)(Component, const unsigned *, size_t, double *);
-typedef int (*DoStep)(Component, double, double, int);
-typedef void (*FreeInstance)(Component);
 
 static void log_message(void *env, const char *instance, int status, const char *category, const char *message, ...)
 {
