@@ -196,6 +196,19 @@ def test_batch_equals_single_steps(specs):
             assert _relative(batch, numpy_batch) <= PER_STEP_RTOL, name
 
 
+def test_the_occupants_heat_in_c_is_the_gains(specs):
+    """The scheduled occupants' heat the env observes, in C, equals the envelope gains' (numpy) at any hour."""
+    model = BuildingModel(specs("OfficeSmall"), ModelSettings(physics="envelope"))
+    step = stepper(model, 3600.0, "c")
+    rng = np.random.default_rng(9)
+    for t in rng.uniform(0.0, 2 * 365 * 86400.0, 200):
+        t_air = rng.uniform(-5.0, 45.0, model.n_zones)
+        np.testing.assert_allclose(step.people_heat(t, t_air), model.gains.people_heat(t, t_air), rtol=1e-14,
+                                   atol=1e-12)
+    paper = BuildingModel(specs("OfficeSmall"), ModelSettings(physics="paper"))
+    assert not stepper(paper, 3600.0, "c").people_heat(0.0, np.full(paper.n_zones, 20.0)).any()
+
+
 def test_bad_blocks_and_steps_are_refused_with_a_reason():
     model = BuildingModel(two_zone_spec(), ModelSettings(physics="envelope"))
     entries = model_entries(model)

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..model import BuildingModel
+from ..model import BuildingModel, Step
 from ..native import stepper
 
 if TYPE_CHECKING:
@@ -52,6 +52,11 @@ class NativeBackend(Backend):
         self._states = (np.zeros(n), np.zeros(n))
         self._zones = (self._states[0][:m], self._states[1][:m])
         self._i = 0
+
+    @property
+    def step_function(self) -> Step:
+        """The model's step this backend takes (the C step where it was built)."""
+        return self._stepper
 
     def reset(self, x0: np.ndarray, t0: float) -> np.ndarray:
         """Restart from the state x0 (degC; the time is the env's to pass at each step); the zone temperatures."""

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..model import BuildingModel, ModelSettings
+from ..native import CStep
 from .backends import make_backend
 from .rewards import RewardFunction, Transition
 from .task import ActionType, BuildingSource, BuildingTask, EpisodeWindow, WeatherSource
@@ -145,6 +146,10 @@ class BearEnv(gym.Env[np.ndarray, np.ndarray]):
         self._rows, self._table, self._classic = task.rows, task.table, task.classic
         self._occ_slice, self._occ_w, self._occ_fn = task.layout.occupants, task.occupant_weights, task.occupant_heat
         self._people = task.people_heat if task.envelope else None
+        c_step = getattr(self._backend, "step_function", None)
+        if task.envelope and isinstance(c_step, CStep):  # the occupants' heat of the observation in C too
+            times = task.times
+            self._people = lambda j, T: c_step.people_heat(times[j], T)
         self._occupied = bool(np.any(self._occ_w))  # without occupants the table's zeros stand
         # Bound once: attribute look-ups are a measurable share of a step.
         self._command, self._reward, self._target, self._q_scale = task.command, task.reward, task.target, task.q_scale

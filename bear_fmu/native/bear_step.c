@@ -562,6 +562,36 @@ static void film_heat(bear_model *md, double *z, int k)
         films[j] = s[j] * (across[j] - t_face[j]);
 }
 
+/* gains._people_in_hour: the scheduled occupants' sensible heat per zone in hour k at zone air t_air (degC). */
+static void people_in_hour(const bear_model *md, int k, const double *t_air, double *heat)
+{
+    int m = md->m;
+    const double *poly = md->people_poly + (size_t)k * 3 * m;
+    for (int a = 0; a < m; a++) {
+        double sens = poly[2 * m + a] * t_air[a];
+        sens += poly[m + a];
+        sens *= t_air[a];
+        sens += poly[a];
+        sens = sens < 0.0 ? 0.0 : sens;
+        double act = md->activity_h[(size_t)k * m + a];
+        sens = sens > act ? act : sens;
+        heat[a] = sens * md->occupants_h[(size_t)k * m + a];
+    }
+}
+
+int bear_people_heat(bear_model *md, double t, const double *t_air, double *heat)
+{
+    md->error[0] = '\0';
+    if (!md->envelope || !md->has_sched) {
+        for (int a = 0; a < md->m; a++)
+            heat[a] = 0.0;
+        return 0;
+    }
+    double f;
+    people_in_hour(md, hour_of(t, md->n_hours, &f), t_air, heat);
+    return 0;
+}
+
 /* gains.EnvelopeGains.fill: sources, films and the airflow term, z's state, weather and air heat being set. */
 static int fill(bear_model *md, double *z, double t, double dni, double dhi, int internal_gains, int people)
 {
@@ -597,19 +627,10 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
     for (int c = 0; c < 3 * m; c++)
         internal[c] = internal_gains ? md->gains_h[(size_t)k * 3 * m + c] : 0.0;
     if (people && md->occupied[k]) {
-        const double *poly = md->people_poly + (size_t)k * 3 * m;
+        people_in_hour(md, k, z, md->zone_a);
         for (int a = 0; a < m; a++) {
-            double t_air = z[a];
-            double sens = poly[2 * m + a] * t_air;
-            sens += poly[m + a];
-            sens *= t_air;
-            sens += poly[a];
-            sens = sens < 0.0 ? 0.0 : sens;
-            double act = md->activity_h[(size_t)k * m + a];
-            sens = sens > act ? act : sens;
-            sens *= md->occupants_h[(size_t)k * m + a];
-            conv[a] += md->f_conv[a] * sens;
-            rad[a] += md->f_rad[a] * sens;
+            conv[a] += md->f_conv[a] * md->zone_a[a];
+            rad[a] += md->f_rad[a] * md->zone_a[a];
         }
     }
     z[md->off[BEAR_BLOCK_SKY]] = md->sky_h[k];

@@ -58,6 +58,11 @@ const char *bear_build_info(void);
  * EnergyPlus's polynomial, as bear_fmu/model/occupancy.py's sensible_heat. */
 double bear_sensible_heat(double activity, double t);
 
+/* The scheduled occupants' sensible heat per zone (m, W) at time t and zone air temperatures t_air (m, degC):
+ * the envelope's people times EnergyPlus's polynomial clipped to [0, activity] (gains.EnvelopeGains.people_heat);
+ * zeros under the other physics or without schedules. */
+int bear_people_heat(bear_model *model, double t, const double *t_air, double *heat);
+
 /* One step of dt s from state x (n) at time t: weather T_out, T_ground (degC), ghi, dni, dhi (W/m2); q_air (m)
  * the heat per zone air node (W; NULL: none); activity in W/person; occupants (m) people per zone replacing the
  * nominal full_occ (NULL: the nominal); internal_gains, people: the envelope's scheduled lights/equipment and

@@ -47,6 +47,7 @@ def c_library() -> ctypes.CDLL | None:
                                     ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                                     ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
     lib.bear_transition.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p]
+    lib.bear_people_heat.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, ctypes.c_void_p]
     lib.bear_vector.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
                                 ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
     return lib
@@ -178,6 +179,14 @@ class CStep(Step):
             return self._x_in.copy()
         out[:] = self._x_in
         return out
+
+    def people_heat(self, t: float, t_air: np.ndarray) -> np.ndarray:
+        """The scheduled occupants' sensible heat per zone (W) at t s and zone air t_air (degC), in C: the
+        envelope gains' `people_heat` of one building (zeros under the other physics)."""
+        self._occ_in[:] = t_air
+        heat = np.empty(self.m)
+        self._lib.bear_people_heat(self._ptr, t, self._occ_at, heat.ctypes.data)
+        return heat
 
     def vector(self, t, x: np.ndarray, t_out, t_ground, ghi, dni=0.0, dhi=0.0, q_air: np.ndarray | None = None,
                activity=120.0, occupants: np.ndarray | None = None, internal_gains: bool = True,
