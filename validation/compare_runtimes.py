@@ -42,7 +42,7 @@ def differences(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
         else:
             diff, unit, limit = (y - x).abs(), "K", KELVIN_LIMIT
         worst = int(diff.to_numpy().argmax())
-        case = "-".join(str(merged[k].iloc[worst]) for k in KEYS)
+        case = "-".join(str(merged[k].iloc[worst]) for k in KEYS) if diff.max() > 0 else "(equal in every row)"
         rows.append({"column": col, "max difference": float(diff.max()), "unit": unit, "limit": limit,
                      "where": case, "verdict": "ok" if diff.max() <= limit else "over"})
     return pd.DataFrame(rows)
