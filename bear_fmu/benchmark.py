@@ -110,7 +110,6 @@ def bench_model(models: dict, budget: Budget) -> list[Row]:
             rows.append(_row("model", f"{name} ({model.n_zones} zones)", metric, "us",
                              _timed(run, budget.repeats), 1e6 / budget.steps, budget.bear_us, budget.bear_label))
         for n in BATCH_SIZES:
-            batch = stepper
             X = np.full((n, model.n_states), 21.0)
             Q = rng.uniform(-2000, 2000, (n, model.n_zones))
             buf = np.empty_like(X)
@@ -119,8 +118,8 @@ def bench_model(models: dict, budget: Budget) -> list[Row]:
             def run_batch() -> None:
                 y = X
                 for k in range(steps):
-                    y = batch.step(0.0, y, t_out[k % budget.steps], 15.0, ghi[k % budget.steps], 0.0, 0.0, Q, 120.0,
-                                   out=buf)
+                    y = stepper.step(0.0, y, t_out[k % budget.steps], 15.0, ghi[k % budget.steps], 0.0, 0.0, Q,
+                                     120.0, out=buf)
 
             secs = _timed(run_batch, budget.repeats)
             rows.append(_row("model", f"{name} ({model.n_zones} zones)", f"batch of {n}", "Mzone-steps/s",
@@ -327,7 +326,7 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
                              budget.bear_label))
         if c_library() is not None:
             rows.append(_row("envelope", case, "C step at a new step size (its first step)", "ms",
-                             _new_size_ms(kinds[-1][1], x, budget)))
+                             _new_size_ms(kinds[-1][1], x)))
         env = BearEnv(name, "Hot_Dry", settings, backend="native")
         action = np.zeros(env.action_space.shape, dtype=np.float32)
 
@@ -366,13 +365,13 @@ ENVELOPE_VECTOR_SIZES = (1024,)
 NEW_SIZES = 20  # step sizes, none of them held, each timed at its first step
 
 
-def _new_size_ms(step, x: np.ndarray, budget: Budget) -> list[float]:
+def _new_size_ms(step, x: np.ndarray) -> list[float]:
     """ms of the C step's first step at each of NEW_SIZES step sizes it has not seen (it makes their
     discretisation then: the cost a variable-step master pays at every new size)."""
     out = np.empty_like(x)
     samples = []
     for k in range(NEW_SIZES):
-        dt = 1000.0 + 7.25 * k + 1e-3 * budget.repeats  # none of them held, none seen before
+        dt = 1000.0 + 7.25 * k  # none of them held (3600 s is), none seen before
         t0 = time.perf_counter()
         step.kernel.step(dt, step.m, 0.0, x, 15.0, 15.0, 300.0, 500.0, 100.0, None, 120.0, None, True, True, out)
         samples.append((time.perf_counter() - t0) * 1e3)

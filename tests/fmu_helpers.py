@@ -24,13 +24,15 @@ def table_building(shared: Path, building_type: str) -> BuildingSpec:
     return dataclasses.replace(spec, u_values=BEAR_U_VALUES[building_type])
 
 
-def fmus_on_demand(spec: BuildingSpec, folder: Path, stem: str) -> Callable[[str], Path]:
-    """runtime -> the FMU of spec (default settings, test weather) as folder/<stem>-<runtime>.fmu, built on first use."""
+def fmus_on_demand(spec: BuildingSpec, folder: Path, stem: str,
+                   settings: ModelSettings | None = None) -> Callable[[str], Path]:
+    """runtime -> the FMU of spec (these settings, else the defaults; test weather) as folder/<stem>-<runtime>.fmu,
+    built on first use."""
     built: dict[str, Path] = {}
 
     def fmu(runtime: str) -> Path:
         if runtime not in built:
-            built[runtime] = build_fmu(spec, WEATHER, None, folder / f"{stem}-{runtime}.fmu", runtime=runtime)
+            built[runtime] = build_fmu(spec, WEATHER, settings, folder / f"{stem}-{runtime}.fmu", runtime=runtime)
         return built[runtime]
     return fmu
 

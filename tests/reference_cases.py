@@ -15,6 +15,12 @@ BEAR_U = {
     "RetailStandalone": (6.299, 0.047, 0.984, 0.228, 0.228, 0.047, 3.695),
 }
 TUCSON_TZ = -7.0
+GOLDEN_CASES = (  # the records of ../shared/bear-reference's trajectories file
+    "OfficeMedium_HotDry_Tucson_default", "OfficeSmall_HotDry_Tucson_default",
+    "RetailStripmall_HotDry_Tucson_default", "Warehouse_HotDry_Tucson_default",
+    "RestaurantSitDown_HotDry_Tucson_default", "RetailStandalone_HotDry_Tucson_default",
+    "OfficeMedium_HotDry_Tucson_occupied_900s",
+)
 TUCSON_GHI_MAX = 1064.0  # W/m2, the year's maximum in BEAR's Tucson file
 
 

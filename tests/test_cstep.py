@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from bear_fmu.model import BuildingModel, ModelSettings, Step
 from bear_fmu.model.envelope import SOLAR_KEY
@@ -21,7 +20,7 @@ from bear_fmu.native import CStep, c_library, stepper
 from bear_fmu.native.block import model_block, model_entries, pack, unpack
 from bear_fmu.native.cstep import CKernel
 from envelope_cases import two_zone_spec
-from reference_cases import TUCSON_GHI_MAX, TUCSON_TZ, reference_settings, reference_spec
+from reference_cases import GOLDEN_CASES, TUCSON_GHI_MAX, TUCSON_TZ, reference_settings, reference_spec
 
 NATIVE = Path(__file__).resolve().parents[1] / "bear_fmu" / "native"
 DRIVER = Path(__file__).resolve().parent / "c_step" / "drive_step.c"
@@ -108,10 +107,7 @@ def test_c_step_equals_numpy_step_over_a_year(specs, epw, building, physics):
         assert _relative(free, x) <= TRAJECTORY_RTOL
 
 
-@pytest.mark.parametrize("case", ["OfficeMedium_HotDry_Tucson_default", "OfficeSmall_HotDry_Tucson_default",
-                                  "RetailStripmall_HotDry_Tucson_default", "Warehouse_HotDry_Tucson_default",
-                                  "RestaurantSitDown_HotDry_Tucson_default", "RetailStandalone_HotDry_Tucson_default",
-                                  "OfficeMedium_HotDry_Tucson_occupied_900s"])
+@pytest.mark.parametrize("case", GOLDEN_CASES)
 def test_classic_through_the_c_step_reproduces_bear(bear_reference, case):
     """Every golden record of the original BEAR: A_d and B_d (the C step's own discretisation) to 1e-9 and the
     trajectories to 1e-6."""

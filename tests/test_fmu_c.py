@@ -12,7 +12,6 @@ import re
 import shutil
 import struct
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Callable
@@ -55,14 +54,7 @@ def office_fmus(shared_dir, tmp_path_factory) -> Callable[[str], Path]:
 def two_zone_fmus(tmp_path_factory) -> Callable[[str], Path]:
     """runtime -> the two-zone envelope building's FMU (test weather), built on first use."""
     spec = dataclasses.replace(two_zone_spec(), u_values=TWO_ZONE_U)
-    folder = tmp_path_factory.mktemp("two-zone")
-    built: dict[str, Path] = {}
-
-    def fmu(runtime: str) -> Path:
-        if runtime not in built:
-            built[runtime] = build_fmu(spec, WEATHER, ENVELOPE, folder / f"two_zone-{runtime}.fmu", runtime=runtime)
-        return built[runtime]
-    return fmu
+    return fmus_on_demand(spec, tmp_path_factory.mktemp("two-zone"), "two_zone", ENVELOPE)
 
 
 @pytest.fixture(scope="module", params=["office", "two_zone"])

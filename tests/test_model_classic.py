@@ -7,14 +7,8 @@ import pytest
 from scipy.linalg import expm
 
 from bear_fmu.model import BuildingModel
+from reference_cases import GOLDEN_CASES as CASES
 from reference_cases import TUCSON_GHI_MAX, TUCSON_TZ, reference_settings, reference_spec
-
-CASES = [
-    "OfficeMedium_HotDry_Tucson_default", "OfficeSmall_HotDry_Tucson_default",
-    "RetailStripmall_HotDry_Tucson_default", "Warehouse_HotDry_Tucson_default",
-    "RestaurantSitDown_HotDry_Tucson_default", "RetailStandalone_HotDry_Tucson_default",
-    "OfficeMedium_HotDry_Tucson_occupied_900s",
-]
 
 
 def _model(record: dict) -> BuildingModel:

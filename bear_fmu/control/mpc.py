@@ -39,11 +39,12 @@ class MPCController:
             raise ValueError("MPC predicts from the full model state, which this backend does not expose (the "
                              "FMU shows the zone temperatures only): use backend='native' for envelope physics")
         self.horizon, self.solver = int(horizon), solver
-        m, n = task.n_zones, task.model.n_states
+        n = task.model.n_states
         self._step = stepper(task.model, task.settings.dt)
-        a_d = task.model.discrete(task.settings.dt).A_d
+        lay = self._step.layout
+        a_d = self._step.F[:, lay.slice("state")]
         self._A_T = np.ascontiguousarray(a_d.T)
-        heat = self._step.F[:, self._step.layout.slice("air")]  # the next state per W at each zone's air node
+        heat = self._step.F[:, lay.slice("air")]  # the next state per W at each zone's air node
         self._hvac = np.flatnonzero(task.ac_map)
         ac = task.ac_map[self._hvac]
 

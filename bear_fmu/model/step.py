@@ -121,9 +121,10 @@ class Step:
         stays there): the step is affine in q_air, the next state changing by F[:, air_j] * share_j per W at
         zone j (1 without airflows; the envelope's airflow term takes the rest to outdoors)."""
         args = (t, x, t_out, t_ground, ghi, dni, dhi)
-        more = (np.asarray(x)[..., :self.m] * 0.0 + 1.0) if q_air is None else np.asarray(q_air, dtype=float) + 1.0
         if self._gains is None:
-            return self.step(*args, q_air, activity, occupants, internal_gains, people), np.ones_like(more)
+            return (self.step(*args, q_air, activity, occupants, internal_gains, people),
+                    np.ones(np.shape(x)[:-1] + (self.m,)))
+        more = 1.0 if q_air is None else np.asarray(q_air, dtype=float) + 1.0
         shifted = self.vector(*args, more, activity, occupants, internal_gains, people)[..., self._air].copy()
         z = self.vector(*args, q_air, activity, occupants, internal_gains, people)
         share = shifted - z[..., self._air]

@@ -43,6 +43,12 @@ typedef struct {
     unsigned long used;
 } cached;
 
+/* A sparse matrix in compressed rows, as block.py's _csr writes it. */
+typedef struct {
+    const int32_t *indptr, *indices;
+    const double *data;
+} csr;
+
 struct bear_model {
     char error[512];
     const unsigned char *block;
@@ -51,8 +57,7 @@ struct bear_model {
     int n, m, size, physics, n_held;
     int wide, tail; /* the compact step vector [x, weather, q_nl, heat per node] has wide = 2n + 4 entries; tail =
                      * size - n - 4 heat entries of z map to its last n through the heat map */
-    const int32_t *heat_indptr, *heat_indices;
-    const double *heat_data;
+    csr heat; /* the heat map: z's heat entries -> heat per state node */
     int off[BEAR_N_BLOCKS], len[BEAR_N_BLOCKS];
     const double *full_occ, *A, *Bc, *spread, *held_dt, *held_F;
     const double *lam, *V, *Vinv, *Q;
@@ -61,15 +66,13 @@ struct bear_model {
     int solar_hours, n_sun;
     const double *sun_h;
     int n_rows, prefix;
-    const int32_t *face_indptr, *face_indices;
-    const double *face_data;
+    csr face; /* the faces' and radiant stars' temperatures from z up to the sources */
     int n_c, n_in, n_r, n_stars;
     const int32_t *films_air;
     const double *film_area, *film_nominal, *film_g, *walton, *link_area, *link_eps, *link_hr, *star_g;
     const double *film_eps, *film_hr, *forced;
     const double *g_air;
-    const int32_t *H_indptr, *H_indices;
-    const double *H_data;
+    csr H; /* the air nodes' own balance T_0 from z */
     int n_hours;
     const double *gains_h, *occupants_h, *activity_h, *people_poly, *f_rad, *sky_h, *dg_h, *share_h;
     unsigned char *occupied;
@@ -163,9 +166,46 @@ static void transpose(const double *a, double *t, int rows, int cols)
             t[(size_t)j * rows + i] = a[(size_t)i * cols + j];
 }
 
+/* The matrix `name` of `rows` rows and `cols` columns in compressed rows (entries name_indptr, name_indices,
+ * name_data), checked; `what` names it in messages. */
+static int open_csr(bear_model *md, const char *name, const char *what, int rows, int cols, csr *out)
+{
+    char key[NAME_BYTES + 16];
+    int bad = 0;
+    snprintf(key, sizeof key, "%s_indptr", name);
+    out->indptr = required(md, key, 1, rows + 1, 1, &bad);
+    if (bad)
+        return 1;
+    long nnz = out->indptr[rows];
+    if (nnz < 0)
+        return fail(md, "data block: %s rows out of order", what);
+    snprintf(key, sizeof key, "%s_indices", name);
+    out->indices = required(md, key, 1, nnz, 1, &bad);
+    snprintf(key, sizeof key, "%s_data", name);
+    out->data = required(md, key, 0, nnz, 1, &bad);
+    if (bad)
+        return 1;
+    for (int r = 0; r < rows; r++)
+        if (out->indptr[r] < 0 || out->indptr[r] > out->indptr[r + 1])
+            return fail(md, "data block: %s rows out of order", what);
+    for (long k = 0; k < nnz; k++)
+        if (out->indices[k] < 0 || out->indices[k] >= cols)
+            return fail(md, "data block: %s column %d out of range", what, out->indices[k]);
+    return 0;
+}
+
+/* Row r of a sparse matrix times x. */
+static double csr_row(const csr *a, int r, const double *x)
+{
+    double acc = 0.0;
+    for (int32_t e = a->indptr[r]; e < a->indptr[r + 1]; e++)
+        acc += a->data[e] * x[a->indices[e]];
+    return acc;
+}
+
 static int open_envelope(bear_model *md)
 {
-    int bad = 0, n = md->n, m = md->m, size = md->size;
+    int bad = 0, m = md->m, size = md->size;
     const int32_t *flags = required(md, "flags", 1, 4, 1, &bad);
     if (bad)
         return 1;
@@ -192,20 +232,8 @@ static int open_envelope(bear_model *md)
         || md->n_stars < 0 || (md->n_in > 0 && md->n_stars != m))
         return fail(md, "data block: inconsistent films (%d faces, %d inside, %d links, %d stars)", md->n_c,
                     md->n_in, md->n_r, md->n_stars);
-    md->face_indptr = required(md, "face_indptr", 1, md->n_rows + 1, 1, &bad);
-    if (bad)
+    if (open_csr(md, "face", "face", md->n_rows, md->prefix, &md->face))
         return 1;
-    long nnz = md->face_indptr[md->n_rows];
-    md->face_indices = required(md, "face_indices", 1, nnz, 1, &bad);
-    md->face_data = required(md, "face_data", 0, nnz, 1, &bad);
-    if (bad)
-        return 1;
-    for (int r = 0; r < md->n_rows; r++)
-        if (md->face_indptr[r] > md->face_indptr[r + 1] || md->face_indptr[r] < 0)
-            return fail(md, "data block: face rows out of order");
-    for (long k = 0; k < nnz; k++)
-        if (md->face_indices[k] < 0 || md->face_indices[k] >= md->prefix)
-            return fail(md, "data block: face column %d out of range", md->face_indices[k]);
     md->films_air = required(md, "films_air", 1, md->n_in, 1, &bad);
     md->film_area = required(md, "film_area", 0, md->n_c, 1, &bad);
     md->film_nominal = required(md, "film_nominal", 0, md->n_c, 1, &bad);
@@ -216,20 +244,8 @@ static int open_envelope(bear_model *md)
     md->link_hr = required(md, "link_hr", 0, md->n_r, 1, &bad);
     md->star_g = required(md, "star_g", 0, md->n_stars, 1, &bad);
     md->g_air = required(md, "g_air", 0, m, 1, &bad);
-    md->H_indptr = required(md, "H_indptr", 1, m + 1, 1, &bad);
-    if (bad)
+    if (bad || open_csr(md, "H", "air balance", m, size, &md->H))
         return 1;
-    long h_nnz = md->H_indptr[m];
-    md->H_indices = required(md, "H_indices", 1, h_nnz, 1, &bad);
-    md->H_data = required(md, "H_data", 0, h_nnz, 1, &bad);
-    if (bad)
-        return 1;
-    for (int a = 0; a < m; a++)
-        if (md->H_indptr[a] < 0 || md->H_indptr[a] > md->H_indptr[a + 1])
-            return fail(md, "data block: air balance rows out of order");
-    for (long k = 0; k < h_nnz; k++)
-        if (md->H_indices[k] < 0 || md->H_indices[k] >= size)
-            return fail(md, "data block: air balance column %d out of range", md->H_indices[k]);
     for (int i = 0; i < md->n_in; i++)
         if (md->films_air[i] < 0 || md->films_air[i] >= m)
             return fail(md, "data block: face %d faces zone %d of %d", i, md->films_air[i], m);
@@ -288,7 +304,6 @@ static int open_envelope(bear_model *md)
     md->t_nodes = alloc((size_t)md->n_rows, &bad);
     md->s = alloc((size_t)md->n_c, &bad);
     md->across = alloc((size_t)md->n_c, &bad);
-    (void)n;
     return bad ? fail(md, "out of memory") : 0;
 }
 
@@ -344,18 +359,8 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
             md->held_dt = required(md, "held_dt", 0, md->n_held, 1, &bad);
             md->held_F = required(md, "held_F", 0, (long)md->n_held * n, md->wide, &bad);
         }
-        md->heat_indptr = required(md, "heat_indptr", 1, n + 1, 1, &bad);
-        if (!bad) {
-            long nnz = md->heat_indptr[n];
-            md->heat_indices = required(md, "heat_indices", 1, nnz, 1, &bad);
-            md->heat_data = required(md, "heat_data", 0, nnz, 1, &bad);
-            for (int r = 0; r < n && !bad; r++)
-                if (md->heat_indptr[r] < 0 || md->heat_indptr[r] > md->heat_indptr[r + 1])
-                    bad = fail(md, "data block: heat map rows out of order");
-            for (long k = 0; k < nnz && !bad; k++)
-                if (md->heat_indices[k] < 0 || md->heat_indices[k] >= md->tail)
-                    bad = fail(md, "data block: heat map column %d out of range", md->heat_indices[k]);
-        }
+        if (!bad)
+            bad = open_csr(md, "heat", "heat map", n, md->tail, &md->heat);
         md->lam = entry(md, "modal_lambda", 0, n, 1, &bad);
         if (md->lam != NULL) {
             md->V = required(md, "modal_V", 0, n, n, &bad);
@@ -516,14 +521,8 @@ static void radiant_heat(bear_model *md, double *z)
 /* gains._film_heat: each face's film correction at the hour k (-1: no schedules). */
 static void film_heat(bear_model *md, double *z, int k)
 {
-    const double *data = md->face_data;
-    const int32_t *ptr = md->face_indptr, *col = md->face_indices;
-    for (int r = 0; r < md->n_rows; r++) {
-        double acc = 0.0;
-        for (int32_t j = ptr[r]; j < ptr[r + 1]; j++)
-            acc += data[j] * z[col[j]];
-        md->t_nodes[r] = acc;
-    }
+    for (int r = 0; r < md->n_rows; r++)
+        md->t_nodes[r] = csr_row(&md->face, r, z);
     radiant_heat(md, z);
     const double *t_face = md->t_nodes, *sign = md->walton, *unstable = md->walton + md->n_c,
                  *stable = md->walton + 2 * md->n_c;
@@ -666,9 +665,7 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
     }
     /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
     for (int a = 0; a < m; a++) {
-        double t0 = 0.0;
-        for (int32_t e = md->H_indptr[a]; e < md->H_indptr[a + 1]; e++)
-            t0 += md->H_data[e] * z[md->H_indices[e]];
+        double t0 = csr_row(&md->H, a, z);
         md->zone_c[a] = share[a] * (t_out - t0);
     }
     for (int a = 0; a < m; a++)
@@ -712,12 +709,13 @@ static int vector(bear_model *md, double *z, double t, const double *x, double t
 
 /* ------------------------------------------------------------------------------------ discretisation */
 
-static const double *held(const bear_model *md, double dt)
+/* The index of the held discretisation of a step of dt s, or -1. */
+static int held_index(const bear_model *md, double dt)
 {
     for (int i = 0; i < md->n_held; i++)
         if (md->held_dt[i] == dt)
-            return md->held_F + (size_t)i * md->n * md->wide;
-    return NULL;
+            return i;
+    return -1;
 }
 
 static cached *lookup(bear_model *md, cached *cache, int count, double dt, size_t doubles, int *fresh)
@@ -932,13 +930,13 @@ static int check_dt(bear_model *md, double dt)
 static int compact_transition(bear_model *md, double dt, double *fc)
 {
     int n = md->n, wide = md->wide, cols = n + 4;
-    const double *f = held(md, dt);
-    if (f != NULL) {
-        memcpy(fc, f, (size_t)n * wide * sizeof(double));
+    int h = held_index(md, dt);
+    if (h >= 0) {
+        memcpy(fc, md->held_F + (size_t)h * n * wide, (size_t)n * wide * sizeof(double));
         return 0;
     }
     if (md->lam == NULL) {
-        f = pade(md, dt);
+        const double *f = pade(md, dt);
         if (f == NULL)
             return 1;
         transpose(f, fc, wide, n);
@@ -983,8 +981,8 @@ int bear_transition(bear_model *md, double dt, double *F)
         for (int j = lead; j < size; j++)
             row[j] = 0.0;
         for (int k = 0; k < n; k++)
-            for (int32_t e = md->heat_indptr[k]; e < md->heat_indptr[k + 1]; e++)
-                row[lead + md->heat_indices[e]] += rc[lead + k] * md->heat_data[e];
+            for (int32_t e = md->heat.indptr[k]; e < md->heat.indptr[k + 1]; e++)
+                row[lead + md->heat.indices[e]] += rc[lead + k] * md->heat.data[e];
     }
     free(fc);
     return 0;
@@ -1053,9 +1051,9 @@ static void columns(const double *mt, const double *z, int stride, int count, in
 static const double *transposed(bear_model *md, double dt, int *failed)
 {
     *failed = 0;
-    for (int i = 0; i < md->n_held; i++)
-        if (md->held_dt[i] == dt)
-            return md->held_FT + (size_t)i * md->n * md->wide;
+    int h = held_index(md, dt);
+    if (h >= 0)
+        return md->held_FT + (size_t)h * md->n * md->wide;
     if (md->lam != NULL)
         return NULL;
     const double *ft = pade(md, dt);
@@ -1069,12 +1067,8 @@ static void compact(const bear_model *md, const double *z, double *zc)
     int n = md->n, lead = n + 4;
     memcpy(zc, z, (size_t)lead * sizeof(double));
     const double *tail = z + lead;
-    for (int k = 0; k < n; k++) {
-        double acc = 0.0;
-        for (int32_t e = md->heat_indptr[k]; e < md->heat_indptr[k + 1]; e++)
-            acc += md->heat_data[e] * tail[md->heat_indices[e]];
-        zc[lead + k] = acc;
-    }
+    for (int k = 0; k < n; k++)
+        zc[lead + k] = csr_row(&md->heat, k, tail);
 }
 
 /* x_next (copies x n) = F(dt) zc for `copies` (<= BLOCK) compact vectors: the held or Pade F, or modally

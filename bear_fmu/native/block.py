@@ -21,7 +21,6 @@ from scipy import linalg, sparse
 
 from ..model import BuildingModel
 from ..model.step import heat_map
-from ..model.stepvector import BLOCKS
 from ..model.statespace import N_WEATHER_INPUTS
 
 MAGIC = b"BEARBLK1"

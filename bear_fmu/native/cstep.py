@@ -20,6 +20,7 @@ from ..model.step import Step
 from .block import model_block
 
 LIBRARY_STEM = "_bear_step"
+NOT_BUILT = "the C step was not built with this install (no C compiler?): reinstall with one"
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _D = ctypes.c_double
 
@@ -65,7 +66,7 @@ class CKernel:
     def __init__(self, block: bytes):
         lib = c_library()
         if lib is None:
-            raise RuntimeError("the C step was not built with this install (no C compiler?): reinstall with one")
+            raise RuntimeError(NOT_BUILT)
         self.lib = lib
         self._block = ctypes.create_string_buffer(block, len(block))  # malloc'd: 8-byte aligned, as bear_open needs
         error = ctypes.create_string_buffer(512)
@@ -143,8 +144,6 @@ class CStep(Step):
     `vector` (and so `response`) runs in C too; `F` stays the numpy step's. The C step holds the discretisation
     of this dt and the continuous model, so it also steps any other size exactly (`transition`).
     """
-
-    backend = "c"
 
     def __init__(self, model: BuildingModel, d):
         super().__init__(model, d)
@@ -236,7 +235,7 @@ def stepper(model: BuildingModel, dt: float | None = None, backend: str = "auto"
         return Step(model, d)
     if c_library() is None:
         if backend == "c":
-            raise RuntimeError("the C step was not built with this install (no C compiler?): reinstall with one")
+            raise RuntimeError(NOT_BUILT)
         if not _warned:
             warnings.warn("bear-fmu's C step was not built with this install (no C compiler?): stepping with numpy, "
                           "several times slower", RuntimeWarning, stacklevel=2)
