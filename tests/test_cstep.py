@@ -275,26 +275,19 @@ def _driven(model: BuildingModel, steps: int, dt: float, new_dt: float) -> tuple
     return X.ravel(), _ideal_heat(model, steps, dt, q)
 
 
-def _air_columns(model: BuildingModel, dt: float) -> np.ndarray:
-    """(n, m): the state change per W at each zone's air node over a step of dt s (F's air columns)."""
-    step = model.stepper(dt)
-    return step.F[:, step.layout.slice("air")]
-
-
 def _ideal_heat(model: BuildingModel, steps: int, dt: float, q_other: np.ndarray) -> np.ndarray:
     """The ideal controller's heat of drive_step.c, by the numpy reference loop (validation.compare's)."""
     from bear_fmu.validation.compare import _band_heat
 
     m = model.n_zones
     step = model.stepper(dt)
-    b_heat = _air_columns(model, dt)
     x = np.full(model.n_states, 21.0)
     heat = np.zeros((steps, m))
     for k in range(steps):
-        free, share = step.response(k * dt, x, *_weather(k * dt), q_other, 120.0)
+        free, response = step.response(k * dt, x, *_weather(k * dt), q_other, 120.0, air_rows=True)
         if k % 2 == 0:
-            heat[k] = _band_heat(free[:m], b_heat[:m] * share, np.ones(m, dtype=bool), 20.0, 24.0)
-        x = free + b_heat @ (share * heat[k])
+            heat[k] = _band_heat(free[:m], response, np.ones(m, dtype=bool), 20.0, 24.0)
+        x = step.step(k * dt, x, *_weather(k * dt), q_other + heat[k], 120.0) if heat[k].any() else free
     return heat
 
 
@@ -317,10 +310,11 @@ def test_the_c_step_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, san
         entries = model_entries(model, (900.0,))
         if not modal:
             entries = {k: v for k, v in entries.items() if not k.startswith("modal_")}
-        path, b_heat = tmp_path / "block.bin", tmp_path / "b_heat.txt"
+        path, rows = tmp_path / "block.bin", tmp_path / "rows.txt"
         path.write_bytes(pack(entries))
-        np.savetxt(b_heat, _air_columns(model, 900.0).ravel(), fmt="%.17g")
-        result = subprocess.run([*prefix, str(exe), str(path), "48", "900", "1234.5", str(b_heat)], capture_output=True,
+        response = model.stepper(900.0).response_rows
+        np.savetxt(rows, np.concatenate([[response.shape[1]], response.ravel()]), fmt="%.17g")
+        result = subprocess.run([*prefix, str(exe), str(path), "48", "900", "1234.5", str(rows)], capture_output=True,
                                 text=True, env={"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1"})
         assert result.returncode == 0, result.stderr[-3000:]
         got = np.array([float(v) for v in result.stdout.split()])

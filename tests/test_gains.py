@@ -207,7 +207,7 @@ def test_forced_convection_from_the_surface_geometry_and_roughness():
 def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     """The film correction at each face: TARP's h at the face's own temperature difference less the matrix's,
     a conductance change dg taken quasi-steady (s = dg / (1 + dg / G_face)) with the zone's air settling among
-    its faces from its state (with those whose s > 0); T_face the massless network's own solution."""
+    its faces (those whose s > 0) from its own balance T_0 this step; T_face the massless network's own solution."""
     model = _model(_flat_schedules())
     gains, net, films = model.gains, model.envelope.net, model.envelope.films
     rng = np.random.default_rng(3)
@@ -226,9 +226,15 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
     t_face = t_all[films.node[inside]]
     zone = films.air[inside]
     g_air = np.diag(net.G)[:2]  # the air nodes' own conductances in the reduced network
-    t_air0 = x[:2]
-    dg = films.area[inside] * (natural_convection(t_face - t_air0[zone], films.up[inside]) - films.nominal[inside])
+    # TARP's coefficient at the face's difference from the state's air; the air settling from the temperature
+    # the reduced network's balance gives it (neighbours, boundaries, heat reaching it but the films').
+    dg = films.area[inside] * (natural_convection(t_face - x[:2][zone], films.up[inside]) - films.nominal[inside])
     s = dg / (1.0 + dg / np.diag(G)[films.node[inside]])
+    no_films = src.copy()
+    no_films[gains.film_columns.start:gains.film_columns.start + len(films.node)] = 0.0
+    q_air = (net.inject @ (gains.W_full @ no_films))[:2]
+    neighbours = net.G[:2] @ x - g_air * x[:2]
+    t_air0 = (q_air - neighbours + net.b_out[:2] * 5.0 + net.b_ground[:2] * 10.0) / g_air
     settle = np.maximum(s, 0.0)  # only the films that add conductance settle with the air
     t_air = np.array([(g_air[j] * t_air0[j] + (settle * t_face)[zone == j].sum()) /
                       (g_air[j] + settle[zone == j].sum()) for j in range(2)])
@@ -270,18 +276,17 @@ def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():
 def test_an_opening_adds_its_stack_effect_to_its_wind_flow():
     """EnergyPlus's WindandStackOpenArea: G = sqrt(G_w^2 + (C_D stack sqrt(|dT| / T_zone))^2), C_D = 0.40 +
     0.0045 |dT| when autocalculated; nothing outside the temperature limits."""
+    def heat(*ventilation: Ventilation) -> np.ndarray:
+        model = _model(dataclasses.replace(_flat_schedules(), ventilation=ventilation))
+        x = np.full(model.n_states, 20.0)
+        x[1] = 30.0  # zone B 20 K above the outdoor air
+        return model.node_heat(0.0, x, 10.0, 20.0, 0.0, 0.0, 0.0, people=False)
+
     opening = Ventilation("B", np.full(HOURS, 50.0), max_indoor=40.0, stack=np.full(HOURS, 300.0))
-    model = _model(dataclasses.replace(_flat_schedules(), ventilation=(opening,)))
-    x = np.full(model.n_states, 20.0)
-    x[1] = 30.0  # zone B 20 K above the outdoor air
-    with_flow = model.node_heat(0.0, x, 10.0, 20.0, 0.0, 0.0, 0.0, people=False)
-    closed = dataclasses.replace(opening, max_indoor=25.0)  # B is too warm for it to open
-    model_closed = _model(dataclasses.replace(_flat_schedules(), ventilation=(closed,)))
-    without = model_closed.node_heat(0.0, x, 10.0, 20.0, 0.0, 0.0, 0.0, people=False)
     g = np.hypot(50.0, (0.40 + 0.0045 * 20.0) * 300.0 * np.sqrt(20.0 / 303.15))
-    gains = model_closed.gains  # closed, it adds no airflow heat: its balance is the air node's before the flow
-    z = gains.step_vector(x, 10.0, 20.0, 0.0)
-    gains.fill(z, 0.0, 0.0, 0.0, people=False)
-    t0 = (z @ gains._H_T)[1]
-    g_air = gains.g_air[1]
-    assert with_flow[1] - without[1] == pytest.approx(g * g_air / (g_air + g) * (10.0 - t0), rel=1e-9)
+    wind_only = Ventilation("B", np.full(HOURS, g), max_indoor=40.0)  # the same conductance, no stack
+    np.testing.assert_allclose(heat(opening), heat(wind_only), rtol=1e-6)  # schedules are stored as float32
+    assert not np.allclose(heat(opening), heat(Ventilation("B", np.full(HOURS, 50.0), max_indoor=40.0)))
+    closed = dataclasses.replace(opening, max_indoor=25.0)  # B is too warm for it to open
+    np.testing.assert_allclose(heat(closed), heat(), rtol=1e-12, atol=1e-9)
+    assert not np.allclose(heat(opening), heat())

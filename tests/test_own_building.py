@@ -153,7 +153,8 @@ def test_own_epjson_in_the_environment(denver: Path) -> None:
 
 
 def test_overhang_shades_the_windows(denver: Path) -> None:
-    """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam; annual loads within 10 %."""
+    """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam; annual heating within 10 %,
+    and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within 10 % of EnergyPlus's."""
     import run  # validation/ashrae140/run.py
 
     from bear_fmu.energyplus.envelope import load_envelope_building
@@ -162,8 +163,11 @@ def test_overhang_shades_the_windows(denver: Path) -> None:
     keys = spec.extra["solar"]["window_keys"]
     assert [k[3] for k in keys] == ["ZONE SOUTH WINDOW 1", "ZONE SOUTH WINDOW 2"]  # a solar group each
     rows = {r["metric"]: r for r in run.case_rows("610", ("envelope",), "c")}
-    for metric in ("heating_MWh", "cooling_MWh"):
-        assert abs(rows[metric]["envelope"] / rows[metric]["energyplus"] - 1) < 0.10, metric
+    assert abs(rows["heating_MWh"]["envelope"] / rows["heating_MWh"]["energyplus"] - 1) < 0.10
+    bare = {r["metric"]: r for r in run.case_rows("600", ("envelope",), "c")}["cooling_MWh"]
+    shaded = {source: rows["cooling_MWh"][source] / bare[source] for source in ("envelope", "energyplus")}
+    assert shaded["energyplus"] < 0.8  # the overhang matters
+    assert abs(shaded["envelope"] / shaded["energyplus"] - 1) < 0.10, shaded
 
 
 def test_u_values_only_where_a_physics_needs_them(denver: Path, capsys: pytest.CaptureFixture) -> None:

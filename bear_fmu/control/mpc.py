@@ -44,23 +44,22 @@ class MPCController:
         lay = self._step.layout
         a_d = self._step.F[:, lay.slice("state")]
         self._A_T = np.ascontiguousarray(a_d.T)
-        heat = self._step.F[:, lay.slice("air")]  # the next state per W at each zone's air node
         self._hvac = np.flatnonzero(task.ac_map)
         ac = task.ac_map[self._hvac]
 
         H, h = self.horizon, len(self._hvac)
         self._x0 = cp.Parameter(n, name="x0")
         self._disturbance = cp.Parameter((n, H), name="disturbance")
-        self._gain = cp.Parameter((h, H), name="hvac_gain", value=np.ones((h, H)))
+        # The next state per unit command at each step of the horizon (Step.response, which the envelope's
+        # airflows and films make depend on the step).
+        self._gain = [cp.Parameter((n, h), name=f"hvac_gain_{t}") for t in range(H)]
         self._u = cp.Variable((h, H), name="u")
         x = cp.Variable((n, H), name="x")
-        b_u = heat[:, self._hvac] * task.q_scale[self._hvac]
         constraints = [self._u >= -1.0, self._u <= 1.0]
         cost = 0
         previous = self._x0
         for t in range(H):
-            heat_t = cp.multiply(self._gain[:, t], self._u[:, t])
-            constraints.append(x[:, t] == a_d @ previous + b_u @ heat_t + self._disturbance[:, t])
+            constraints.append(x[:, t] == a_d @ previous + self._gain[t] @ self._u[:, t] + self._disturbance[:, t])
             err = cp.multiply(ac, x[self._hvac, t] - task.target[self._hvac])
             cost += weights[1] * cp.norm(err, 2) + weights[0] * cp.norm(cp.multiply(ac, self._u[:, t]), 2)
             previous = x[:, t]
@@ -74,12 +73,14 @@ class MPCController:
         f = task.forcing
         idx = np.minimum(np.arange(k, k + self.horizon), len(f.activity) - 1)
         # The step from x0 at every step of the horizon: its free end state less A_d x0 is the disturbance.
-        free, share = self._step.response(task.times[idx], np.tile(x0, (len(idx), 1)), f.t_out[idx],
+        free, per_w = self._step.response(task.times[idx], np.tile(x0, (len(idx), 1)), f.t_out[idx],
                                           f.t_ground[idx], f.ghi[idx], f.dni[idx], f.dhi[idx],
                                           activity=f.activity[idx])
         self._x0.value = x0
         self._disturbance.value = (free - x0 @ self._A_T).T
-        self._gain.value = share[:, self._hvac].T
+        per_command = per_w[:, :, self._hvac] * task.q_scale[self._hvac]
+        for gain, b in zip(self._gain, per_command):
+            gain.value = b
         self._problem.solve(solver=self.solver)
         if self._u.value is None:
             raise RuntimeError(f"MPC problem at step {k}: solver status {self._problem.status}")

@@ -29,11 +29,12 @@ Per zone i and step (schedules are hourly means, held over their hour):
   state matrix's gives a conductance change dg, taken quasi-steady like the airflows: the face, at the
   temperature T_f the network gives it (own conductance G_f), takes s (T_other - T_f) with
   s = dg / (1 + dg / G_f); outside T_other = T_out; inside, the zone's faces and its air (G_a) settle
-  together, T_a = (G_a T_a0 + sum s T_f) / (G_a + sum s), the air losing what the faces take, which keeps the
-  fast air node stable however many faces change at once; the inside long-wave links (face -- radiant star)
-  likewise, eps sigma (T_f^2 + T_*^2)(T_f + T_*) at the step's temperatures less the matrix's value at 20 C,
-  a zone's faces and star settling together. The films do not see the step's own air heat, so
-  the node heat stays affine in it (the ideal controller and MPC rely on that).
+  together from the air's own balance T_0 (with the hour's airflow dg_a), T_a = (G_a T_0 + dg_a T_out +
+  sum s T_f) / (G_a + dg_a + sum s), the air losing what the faces take, which keeps the fast air node stable
+  however many faces change at once; the inside long-wave links (face -- radiant star) likewise, eps sigma
+  (T_f^2 + T_*^2)(T_f + T_*) at the step's temperatures less the matrix's value at 20 C, a zone's faces and
+  star settling together. The coefficients follow the state alone, so the node heat stays affine in the
+  step's air heat (through T_0), which the ideal controller and MPC rely on (`Step.response`).
 All of it is one heat map (n_states x the step vector's tail) times a vector assembled per step.
 """
 
@@ -316,7 +317,6 @@ class EnvelopeGains:
             # People's heat a0 + a1 T + a2 T^2 per zone and hour, clipped to [0, activity] (people_heat).
             self._people_poly = np.ascontiguousarray(np.stack(sensible_heat_in_t(self._activity), axis=1))
             self._dg = pick["infiltration"] - self.g_mean  # W/K beyond the state matrix's mean
-            self._airflow_share = self._dg * self.g_air / (self.g_air + self._dg)
             self._n_hours = schedules.n_hours
             self._sky = schedules.sky_deficit
             index = {z.casefold(): i for i, z in enumerate(zone_names)}
@@ -374,6 +374,7 @@ class EnvelopeGains:
         h[np.abs(h) < 1e-15 * np.abs(h).max(axis=1, keepdims=True)] = 0.0
         self._face_rows = sparse.csr_matrix(h) if h.size > SPARSE_FACES else h
         self._films_air = films.air[films.air >= 0]
+        self.film_owner = np.where(films.air >= 0, films.air, -1)  # each film's zone (-1: outside faces)
         self._film_area, self._film_nominal, self._film_up = films.area, films.nominal, films.up
         self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance
         self._walton = walton(films.up)
@@ -401,27 +402,29 @@ class EnvelopeGains:
             w_f = windward_factor(s.wind_direction[:, None], films.azimuth[None, o], films.up[None, o])
             self._forced = w_f * films.forced[None, o] * np.sqrt(np.maximum(s.wind_speed, 0.0))[:, None]
 
-    def _film_heat(self, z: np.ndarray, k: int | np.ndarray | None) -> None:
+    def _film_heat(self, z: np.ndarray, k: int | np.ndarray | None, airflow: np.ndarray | float = 0.0) -> None:
         """Write each face's film correction into z (W into the face): the hour's TARP coefficient (natural
         convection at the face's own temperature difference, forced at the hour's wind outside) less the state
         matrix's, a conductance change dg across the film, taken quasi-steady.
 
         Each face f at the temperature T_f the network gives it, of own conductance G_f, takes
-        s = dg / (1 + dg / G_f). Outside: s (T_out - T_f). Inside, the zone's faces and its air (at the step's
-        start T_a0, conductance G_a) settle together: T_a = (G_a T_a0 + sum s+ T_f) / (G_a + sum s+), s+ = max(s, 0)
-        (only the films that add conductance settle), and face f takes s (T_a - T_f) from the air, which loses
-        as much. The films depend on the state and the weather,
-        not on the step's own air heat (HVAC): the node heat stays affine in it, as controllers take it.
+        s = dg / (1 + dg / G_f). Outside: s (T_out - T_f). Inside, the coefficient is TARP's at the difference
+        from the zone's air as the state has it, and the zone's faces and its air settle together: the air
+        settles within minutes, so from the temperature T_0 its own balance gives it this step (neighbours,
+        heat, the hour's airflow `airflow` W/K beyond the matrix's, before any film's correction), T_a = (G_a T_0
+        + airflow T_out + sum s+ T_f) / (G_a + airflow + sum s+), s+ = max(s, 0) (only the films that add
+        conductance settle), and face f takes s (T_a - T_f) from the air, which loses as much. Settling from the
+        state's air instead, which already holds the last step's corrections, would count them twice: the air
+        would couple to its faces by less than TARP's coefficient, the more so the larger the difference.
         """
         t_nodes = (self._face_rows @ z[..., :self._prefix].T).T
         self._radiant_heat(z, t_nodes)
         t_face = t_nodes[..., :self._n_films]
         o, i = self._outside, self._inside
         t_out = _column(z[..., self._w])
-        t_air0 = z[..., :self.m]  # the air at the step's start: the films do not see this step's own air heat
         t_across = np.empty_like(t_face)
         t_across[..., o] = t_out
-        t_across[..., i] = t_air0[..., self._films_air]
+        t_across[..., i] = z[..., :self.m][..., self._films_air]
         h = natural_convection(t_face - t_across, self._film_up, self._walton)
         if self._forced is not None:
             t_k, a_k = t_face[..., o] + KELVIN, t_across[..., o] + KELVIN
@@ -434,9 +437,12 @@ class EnvelopeGains:
             # Only the faces whose film conducts more than the matrix's settle with the air: a settle that took
             # conductance away too would amplify the step's start (1 / (G_a + sum s) with sum s near -G_a where
             # the films hardly convect) into an oscillation from step to step; those corrections stay explicit.
+            z[..., self._film] = 0.0
+            t_0 = z @ self._H_T
             s_in = np.maximum(s[..., i], 0.0)
-            total = s_in @ self._film_zone
-            t_air = (self.g_air * t_air0 + (s_in * t_face[..., i]) @ self._film_zone) / (self.g_air + total)
+            total = s_in @ self._film_zone + airflow
+            t_air = ((self.g_air * t_0 + airflow * t_out + (s_in * t_face[..., i]) @ self._film_zone)
+                     / (self.g_air + total))
             t_across[..., i] = t_air[..., self._films_air]
         z[..., self._film] = s * (t_across - t_face)
 
@@ -506,7 +512,6 @@ class EnvelopeGains:
             src[..., :m] += self._f_conv * sens
             src[..., m:2 * m] += self.f_rad * sens
         z[..., self._sky_at] = self._sky[k]
-        self._film_heat(z, k)
         if self._vents:
             t_vent = t_air[..., self._vent_zone]
             runs = _runs(t_vent, _column(t_out), *self._vent_limits)
@@ -516,9 +521,10 @@ class EnvelopeGains:
                 c_d = np.where(np.isnan(self._vent_discharge), 0.40 + 0.0045 * dt, self._vent_discharge)
                 g = np.hypot(g, c_d * self._vent_stack[k] * np.sqrt(dt / (t_vent + KELVIN)))
             dg = self._dg[k] + (runs * g) @ self._vent_map
-            share = dg * self.g_air / (self.g_air + dg)
         else:
-            share = self._airflow_share[k]
+            dg = self._dg[k]
+        self._film_heat(z, k, dg)
+        share = dg * self.g_air / (self.g_air + dg)
         # The air nodes' own balance without the extra airflow gives T_0 (see the module docstring).
         t0 = z @ self._H_T
         np.subtract(_column(t_out), t0, out=t0)

@@ -14,6 +14,7 @@ the ramp's transition (`discretize.ramp`), with no state columns.
 from __future__ import annotations
 
 import numpy as np
+from scipy import sparse
 
 from .discretize import DiscreteStateSpace, Modes, phi, ramp_phi
 from .occupancy import LINEAR_T, sensible_heat_nonlinear
@@ -65,7 +66,10 @@ class Step:
         self._gains = model.gains
         self._w, self._o = lay.index("weather"), lay.index("occupants")
         self._air = lay.slice("air")
+        self._heat = slice(self._air.start, lay.slice("films").stop)  # what one more W at an air node changes
         self._inv_m = 1.0 / self.m
+        self._heat_F: dict[bool, np.ndarray] = {}  # F's rows over `_heat` (`_heat_rows`)
+        self._owner: sparse.csr_matrix | None = None  # the zone of each of `_heat`'s entries (`_heat_owner`)
         self._buffers: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
 
     def _vector(self, copies: int, slot: int = 0) -> tuple[np.ndarray, ...]:
@@ -151,19 +155,39 @@ class Step:
 
     def response(self, t, x: np.ndarray, t_out, t_ground, ghi, dni=0.0, dhi=0.0, q_air: np.ndarray | None = None,
                  activity=120.0, occupants: np.ndarray | None = None, internal_gains: bool = True,
-                 people: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """(the state after the step, as `step` gives it; per zone the share of one more W at its air node that
-        stays there): the step is affine in q_air, the next state changing by F[:, air_j] * share_j per W at
-        zone j (1 without airflows; the envelope's airflow term takes the rest to outdoors)."""
+                 people: bool = True, air_rows: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(the state after the step, as `step` gives it; B (..., n, m), the change of the state at the step's end
+        per W more at each zone's air node, or (..., m, m) of the zones' air temperatures with air_rows): the step
+        is affine in q_air, and one more W at a zone's air node changes its airflow term and what its inside films
+        take (they settle with the air's balance, gains.py), which B holds; a zone's W changing another zone's
+        films or airflow (through a massless partition) is left out."""
         args = (t, x, t_out, t_ground, ghi, dni, dhi)
-        if self._gains is None:
-            return (self.step(*args, q_air, activity, occupants, internal_gains, people),
-                    np.ones(np.shape(x)[:-1] + (self.m,)))
-        more = 1.0 if q_air is None else np.asarray(q_air, dtype=float) + 1.0
-        shifted = self.vector(*args, more, activity, occupants, internal_gains, people)[..., self._air].copy()
+        more = (0.0 if q_air is None else np.asarray(q_air, dtype=float)) + np.ones(self.m)
+        shifted = self.vector(*args, more, activity, occupants, internal_gains, people)[..., self._heat].copy()
         z = self.vector(*args, q_air, activity, occupants, internal_gains, people)
-        share = shifted - z[..., self._air]
-        return self._product(z, None), share
+        change = self._heat_rows(air_rows) * (shifted - z[..., self._heat])[..., None, :]
+        per_zone = (self._heat_owner().T @ change.reshape(-1, change.shape[-1]).T).T
+        return self._product(z, None), np.asarray(per_zone).reshape(change.shape[:-1] + (self.m,))
+
+    def _heat_owner(self) -> sparse.csr_matrix:
+        """The zone of each of z's air and film entries, a one-hot map (films facing outdoors: no zone)."""
+        if self._owner is None:
+            films = [] if self._gains is None else self._gains.film_owner
+            owner = np.concatenate([np.arange(self.m), films]).astype(int)
+            at = np.flatnonzero(owner >= 0)
+            self._owner = sparse.csr_matrix((np.ones(len(at)), (at, owner[at])), shape=(len(owner), self.m))
+        return self._owner
+
+    def _heat_rows(self, air_rows: bool) -> np.ndarray:
+        """F's rows (the zones' air only, or all) over z's air and film blocks, formed on first use."""
+        if air_rows not in self._heat_F:
+            self._heat_F[air_rows] = np.ascontiguousarray(self.F[:self.m if air_rows else self.n, self._heat])
+        return self._heat_F[air_rows]
+
+    @property
+    def response_rows(self) -> np.ndarray:
+        """(m, m + films): F's zone-air rows over z's air and film blocks (degC at the step's end per W there)."""
+        return self._heat_rows(True)
 
 
 class ModalStep(Step):

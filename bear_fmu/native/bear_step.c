@@ -75,7 +75,7 @@ struct bear_model {
     const double *g_air;
     csr H; /* the air nodes' own balance T_0 from z */
     int n_hours;
-    const double *gains_h, *occupants_h, *activity_h, *people_poly, *f_rad, *sky_h, *dg_h, *share_h;
+    const double *gains_h, *occupants_h, *activity_h, *people_poly, *f_rad, *sky_h, *dg_h;
     unsigned char *occupied;
     double *f_conv;
     int n_vent;
@@ -85,7 +85,7 @@ struct bear_model {
      * that vectorises and skips z's zeros (nights, no occupants) */
     double *held_FT, *Vinv_T, *Q_T, *V_T;
     /* workspace */
-    double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *y1, *y2, *y3;
+    double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
     double *z_end, *zc_end; /* a first-order hold's end */
     cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE], ramp_cache[PADE_CACHE];
     unsigned long clock;
@@ -264,7 +264,6 @@ static int open_envelope(bear_model *md)
         md->f_rad = required(md, "f_rad", 0, m, 1, &bad);
         md->sky_h = required(md, "sky_h", 0, h, 1, &bad);
         md->dg_h = required(md, "dg_h", 0, h, m, &bad);
-        md->share_h = required(md, "share_h", 0, h, m, &bad);
         if (n_out > 0) {
             md->film_eps = required(md, "film_eps", 0, n_out, 1, &bad);
             md->film_hr = required(md, "film_hr", 0, n_out, 1, &bad);
@@ -396,6 +395,7 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         md->zone_a = alloc((size_t)md->m, &bad);
         md->zone_b = alloc((size_t)md->m, &bad);
         md->zone_c = alloc((size_t)md->m, &bad);
+        md->airflow = alloc((size_t)md->m, &bad);
         md->y1 = alloc((size_t)BLOCK * md->n, &bad);
         md->y2 = alloc((size_t)BLOCK * md->n, &bad);
         md->y3 = alloc((size_t)BLOCK * md->n, &bad);
@@ -433,6 +433,7 @@ void bear_close(bear_model *md)
     free(md->zone_a);
     free(md->zone_b);
     free(md->zone_c);
+    free(md->airflow);
     free(md->y1);
     free(md->y2);
     free(md->y3);
@@ -526,8 +527,9 @@ static void radiant_heat(bear_model *md, double *z)
         links[i] = s[i] * (num[md->films_air[i]] - t_nodes[i]);
 }
 
-/* gains._film_heat: each face's film correction at the hour k (-1: no schedules). */
-static void film_heat(bear_model *md, double *z, int k)
+/* gains._film_heat: each face's film correction at the hour k (-1: no schedules), the zones' airflow beyond the
+ * matrix's (W/K, NULL: none) settling with their inside films. */
+static void film_heat(bear_model *md, double *z, int k, const double *airflow)
 {
     for (int r = 0; r < md->n_rows; r++)
         md->t_nodes[r] = csr_row(&md->face, r, z);
@@ -551,21 +553,27 @@ static void film_heat(bear_model *md, double *z, int k)
         double dg = md->film_area[j] * (h - md->film_nominal[j]);
         s[j] = dg / (1.0 + dg / md->film_g[j]);
     }
+    double *films = z + md->off[BEAR_BLOCK_FILMS];
     if (n_in > 0) {
+        /* the air settles from its own balance T_0, before any film's correction (gains.py) */
         double *total = md->zone_a, *num = md->zone_b, *t_air = md->zone_c;
-        for (int a = 0; a < md->m; a++)
-            total[a] = num[a] = 0.0;
-        for (int i = 0; i < n_in; i++) { /* only the films adding conductance settle with the air (gains.py) */
+        for (int j = 0; j < md->n_c; j++)
+            films[j] = 0.0;
+        for (int a = 0; a < md->m; a++) {
+            double flow = airflow ? airflow[a] : 0.0;
+            total[a] = flow;
+            num[a] = md->g_air[a] * csr_row(&md->H, a, z) + flow * t_out;
+        }
+        for (int i = 0; i < n_in; i++) { /* only the films adding conductance settle with the air */
             double settle = s[i] > 0.0 ? s[i] : 0.0;
             total[md->films_air[i]] += settle;
             num[md->films_air[i]] += settle * t_face[i];
         }
         for (int a = 0; a < md->m; a++)
-            t_air[a] = (md->g_air[a] * z[a] + num[a]) / (md->g_air[a] + total[a]);
+            t_air[a] = num[a] / (md->g_air[a] + total[a]);
         for (int i = 0; i < n_in; i++)
             across[i] = t_air[md->films_air[i]];
     }
-    double *films = z + md->off[BEAR_BLOCK_FILMS];
     for (int j = 0; j < md->n_c; j++)
         films[j] = s[j] * (across[j] - t_face[j]);
 }
@@ -625,7 +633,7 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
         }
     }
     if (!md->has_sched) {
-        film_heat(md, z, -1);
+        film_heat(md, z, -1, NULL);
         return 0;
     }
     if (!(md->shared_hours && md->has_solar)) {
@@ -644,12 +652,10 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
         }
     }
     z[md->off[BEAR_BLOCK_SKY]] = md->sky_h[k];
-    film_heat(md, z, k);
-    double *share = md->zone_a;
+    double *dg = md->airflow, *share = md->zone_a;
+    for (int a = 0; a < m; a++)
+        dg[a] = md->dg_h[(size_t)k * m + a];
     if (md->n_vent > 0) {
-        double *flow = md->zone_b;
-        for (int a = 0; a < m; a++)
-            flow[a] = 0.0;
         const double *lim = md->vent_limits;
         int nv = md->n_vent;
         for (int v = 0; v < nv; v++) {
@@ -664,16 +670,12 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
                 double stack = c_d * md->vent_stack[(size_t)k * nv + v] * sqrt(dt / (t_v + KELVIN));
                 g = sqrt(g * g + stack * stack);
             }
-            flow[md->vent_zone[v]] += runs ? g : 0.0;
+            dg[md->vent_zone[v]] += runs ? g : 0.0;
         }
-        for (int a = 0; a < m; a++) {
-            double dg = md->dg_h[(size_t)k * m + a] + flow[a];
-            share[a] = dg * md->g_air[a] / (md->g_air[a] + dg);
-        }
-    } else {
-        for (int a = 0; a < m; a++)
-            share[a] = md->share_h[(size_t)k * m + a];
     }
+    film_heat(md, z, k, dg);
+    for (int a = 0; a < m; a++)
+        share[a] = dg[a] * md->g_air[a] / (md->g_air[a] + dg[a]);
     /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
     for (int a = 0; a < m; a++) {
         double t0 = csr_row(&md->H, a, z);
@@ -1316,54 +1318,64 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
     return 0;
 }
 
-/* One controlled step: the free step from x into free_t and the share of each zone's heat its air node keeps
- * (Step.response), then the band's heat q (if on) and x after it. */
+/* One controlled step: the free step from x into free_t, the zones' response R (m x m, degC per W) to their air
+ * nodes' heat (Step.response: rows, F's zone-air rows over z's air and film blocks, times what one more W
+ * changes there), the band's heat q (if on) and x at the step's end with it. */
 static int ideal_step(bear_model *md, double dt, double t, double *x, const double *site, const double *q_other,
-                      const double *occupants, int internal_gains, const double *b_heat,
+                      const double *occupants, int internal_gains, const double *rows,
                       const unsigned char *controlled, double heating, double cooling, int on, band_work *w,
-                      double *free_t, double *share, double *q)
+                      double *free_t, double *q)
 {
-    int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR];
-    if (md->envelope) {
-        /* the node heat is affine in the air heat: one more W per zone gives the share it keeps */
+    int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR], films = md->off[BEAR_BLOCK_FILMS];
+    int width = m + md->n_c;
+    if (on && md->envelope) {
         for (int a = 0; a < m; a++)
             w->more[a] = q_other[a] + 1.0;
         if (vector(md, md->z_end, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
                    internal_gains, 1, 0.0))
             return 1;
-        for (int a = 0; a < m; a++)
-            share[a] = md->z_end[air + a];
     }
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], q_other, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
-    for (int a = 0; a < m; a++)
-        share[a] = md->envelope ? share[a] - md->z[air + a] : 1.0;
     compact(md, md->z, md->zc);
     if (apply(md, dt, md->zc, 1, free_t))
         return 1;
+    int heated = 0;
     for (int a = 0; a < m; a++)
         q[a] = 0.0;
     if (on) {
-        for (int i = 0; i < m; i++)
-            for (int j = 0; j < m; j++)
-                w->b[(size_t)i * m + j] = b_heat[(size_t)i * m + j] * share[j];
+        for (int j = 0; j < m; j++) {
+            double d = md->envelope ? md->z_end[air + j] - md->z[air + j] : 1.0;
+            for (int i = 0; i < m; i++)
+                w->b[(size_t)i * m + j] = rows[(size_t)i * width + j] * d;
+        }
+        for (int f = 0; f < md->n_in; f++) {
+            int j = md->films_air[f];
+            double d = md->z_end[films + f] - md->z[films + f];
+            for (int i = 0; i < m; i++)
+                w->b[(size_t)i * m + j] += rows[(size_t)i * width + m + f] * d;
+        }
         if (band_heat(md, free_t, controlled, heating, cooling, w, q))
             return 1;
+        for (int a = 0; a < m; a++)
+            heated |= q[a] != 0.0;
+    }
+    if (!heated) {
+        memcpy(x, free_t, (size_t)n * sizeof *x);
+        return 0;
     }
     for (int a = 0; a < m; a++)
-        share[a] *= q[a];
-    for (int i = 0; i < n; i++) {
-        double v = free_t[i];
-        for (int a = 0; a < m; a++)
-            v += b_heat[(size_t)i * m + a] * share[a];
-        x[i] = v;
-    }
-    return 0;
+        w->more[a] = q_other[a] + q[a];
+    if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
+               internal_gains, 1, 0.0))
+        return 1;
+    compact(md, md->z, md->zc);
+    return apply(md, dt, md->zc, 1, x);
 }
 
 int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, double *x, const double *site,
-                     const double *q_other, const double *occupants, int internal_gains, const double *b_heat,
+                     const double *q_other, const double *occupants, int internal_gains, const double *rows,
                      const unsigned char *controlled, double heating, double cooling, const unsigned char *active,
                      double *q)
 {
@@ -1381,12 +1393,12 @@ int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, doub
     w.more = alloc((size_t)m, &bad);
     w.idx = bad ? NULL : malloc((size_t)m * sizeof *w.idx);
     w.on = bad ? NULL : malloc((size_t)m);
-    double *free_t = alloc((size_t)n, &bad), *share = alloc((size_t)m, &bad);
+    double *free_t = alloc((size_t)n, &bad);
     int status = bad || w.idx == NULL || w.on == NULL ? fail(md, "out of memory") : 0;
     for (int k = 0; k < steps && !status; k++)
         status = ideal_step(md, dt, t[k], x, site + (size_t)k * 6, q_other + (size_t)k * m,
-                            occupants ? occupants + (size_t)k * m : NULL, internal_gains, b_heat, controlled,
-                            heating, cooling, active[k], &w, free_t, share, q + (size_t)k * m);
+                            occupants ? occupants + (size_t)k * m : NULL, internal_gains, rows, controlled,
+                            heating, cooling, active[k], &w, free_t, q + (size_t)k * m);
     free(w.b);
     free(w.a);
     free(w.rhs);
@@ -1395,6 +1407,5 @@ int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, doub
     free(w.idx);
     free(w.on);
     free(free_t);
-    free(share);
     return status;
 }

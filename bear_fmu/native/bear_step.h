@@ -95,11 +95,11 @@ int bear_step_batch(bear_model *model, double dt, int copies, const double *t, c
  * inputs site (steps x 6: T_out, T_ground, ghi, dni, dhi, activity), the zones' other heat q_other (steps x m, W)
  * and occupants (steps x m, NULL: the nominal), the heat q (steps x m, W, + heating) that brings every controlled
  * zone (controlled, m flags) whose free end-of-step air temperature leaves [heating, cooling] to the band's
- * nearest bound, the zones out of band solved together; none on steps whose active[k] is 0. b_heat (n x m): the
- * state change per W at each zone's air node (F's air columns), scaled by the share of it the air node keeps
- * (1, or the envelope's airflow term's). */
+ * nearest bound, the zones out of band solved together; none on steps whose active[k] is 0. rows (m x (m +
+ * films)): F's zone-air rows over z's air and film blocks, which with what one more W at each air node changes in
+ * those blocks (its airflow term, its inside films' settling) give the zones' response to their heat. */
 int bear_ideal_loads(bear_model *model, double dt, int steps, const double *t, double *x, const double *site,
-                     const double *q_other, const double *occupants, int internal_gains, const double *b_heat,
+                     const double *q_other, const double *occupants, int internal_gains, const double *rows,
                      const unsigned char *controlled, double heating, double cooling, const unsigned char *active,
                      double *q);
 

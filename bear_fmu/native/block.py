@@ -102,7 +102,6 @@ def _envelope_entries(model: BuildingModel) -> dict[str, np.ndarray]:
         e["f_rad"] = np.broadcast_to(g.f_rad, (model.n_zones,)).astype(float)
         e["sky_h"] = g._sky
         e["dg_h"] = g._dg
-        e["share_h"] = g._airflow_share
         if g._vents:
             e["vent_zone"] = g._vent_zone.astype(np.int32)
             e["vent_limits"] = np.vstack(g._vent_limits)

@@ -138,17 +138,18 @@ class CKernel:
         return result
 
     def ideal_loads(self, dt: float, t: np.ndarray, x: np.ndarray, site: np.ndarray, q_other: np.ndarray,
-                    occupants: np.ndarray, internal_gains: bool, b_heat: np.ndarray, controlled: np.ndarray,
+                    occupants: np.ndarray, internal_gains: bool, rows: np.ndarray, controlled: np.ndarray,
                     heating: float, cooling: float, active: np.ndarray) -> np.ndarray:
         """The ideal controller's heat (steps, m) in W over steps of dt s from state x (n, degC): t (steps) s, site
         (steps, 6) the site inputs (T_out, T_ground, ghi, dni, dhi, activity), q_other and occupants (steps, m),
-        b_heat (n, m) the state change per W at each air node, controlled (m) and active (steps) flags, the band
-        [heating, cooling] degC (bear_step.h's bear_ideal_loads; validation.compare.ideal_control the reference)."""
+        rows (m, m + films) F's zone-air rows over z's air and film blocks (`Step.response_rows`), controlled (m)
+        and active (steps) flags, the band [heating, cooling] degC (bear_step.h's bear_ideal_loads;
+        validation.compare.ideal_control the reference)."""
         steps, m = np.shape(q_other)
         q = np.empty((steps, m))
         x = np.array(x, dtype=np.float64)  # the C loop leaves its last state there
         arrays = [_doubles(t, (steps,)), _doubles(site, (steps, 6)), _doubles(q_other, (steps, m)),
-                  _doubles(occupants, (steps, m)), _doubles(b_heat, (x.shape[0], m)),
+                  _doubles(occupants, (steps, m)), _doubles(rows, (m, np.shape(rows)[1])),
                   np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8),
                   np.ascontiguousarray(np.broadcast_to(active, (steps,)), dtype=np.uint8)]
         t_c, site_c, q_other_c, occ_c, b_c, controlled_c, active_c = arrays

@@ -136,15 +136,14 @@ def fmu_start_values(trace: Trace, zones: list[str], physics: str, spinup_days: 
 
 
 class NativeStep:
-    """The native model (the FMU's own code) stepped on an FMU input table: the free step, and how much of a zone
-    heat reaches its air node (1, or the envelope's airflow share); backend as `bear_fmu.native.stepper`'s."""
+    """The native model (the FMU's own code) stepped on an FMU input table: the free step, and the zones' response
+    to their air nodes' heat; backend as `bear_fmu.native.stepper`'s."""
 
     def __init__(self, model: BuildingModel, inputs: pd.DataFrame, step: float, scheduled_gains: bool = True,
                  spinup_days: int = 0, backend: str = "auto"):
         self.model, self.gains = model, scheduled_gains
         m = model.n_zones
         self.step = stepper(model, step, backend)
-        self.b_heat = self.step.F[:, self.step.layout.slice("air")]  # state change per W at each zone's air node
         start = float(inputs.index[0])  # the model's clock of each row, as the FMU's warm-up folds it
         self.time = np.array([warmup_time(t, start, spinup_days) for t in inputs.index.to_numpy(dtype=float)])
         self.weather = inputs[list(SITE_INPUTS)].to_numpy(dtype=float)
@@ -152,10 +151,17 @@ class NativeStep:
         self.q_other = inputs[zone_variables("Q_other", m)].to_numpy(dtype=float)
 
     def free(self, k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(state at the end of step k without HVAC, the share of each zone's HVAC heat its air node takes)."""
+        """(state at the end of step k without HVAC, the zones' air temperature change per W of heat at each
+        zone's air node, (m, m): `Step.response`)."""
         t_out, t_ground, ghi, dni, dhi, activity = self.weather[k]
         return self.step.response(self.time[k], x, t_out, t_ground, ghi, dni, dhi, self.q_other[k], activity,
-                                  self.occupants[k], internal_gains=self.gains)
+                                  self.occupants[k], internal_gains=self.gains, air_rows=True)
+
+    def heated(self, k: int, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The state at the end of step k with q (W per zone) more heat at the air nodes."""
+        t_out, t_ground, ghi, dni, dhi, activity = self.weather[k]
+        return self.step.step(self.time[k], x, t_out, t_ground, ghi, dni, dhi, self.q_other[k] + q, activity,
+                              self.occupants[k], internal_gains=self.gains)
 
 
 def ideal_control(model: BuildingModel, trace: Trace, inputs: pd.DataFrame, conditioned: list[str], heating: float,
@@ -175,14 +181,14 @@ def ideal_control(model: BuildingModel, trace: Trace, inputs: pd.DataFrame, cond
     on = np.ones(len(inputs), dtype=bool) if active is None else np.asarray(active, dtype=bool)
     if isinstance(native.step, CStep):
         return native.step.kernel.ideal_loads(trace.step, native.time, x, native.weather, native.q_other,
-                                              native.occupants, native.gains, native.b_heat, controlled, heating,
-                                              cooling, on)
+                                              native.occupants, native.gains, native.step.response_rows,
+                                              controlled, heating, cooling, on)
     q = np.zeros((len(inputs), m))
     for k in range(len(inputs)):
-        free, share = native.free(k, x)
+        free, response = native.free(k, x)
         if on[k]:
-            q[k] = _band_heat(free[:m], native.b_heat[:m] * share, controlled, heating, cooling)
-        x = free + native.b_heat @ (share * q[k])
+            q[k] = _band_heat(free[:m], response, controlled, heating, cooling)
+        x = native.heated(k, x, q[k]) if q[k].any() else free
     return q
 
 

@@ -5,7 +5,7 @@
  * tests/test_cstep.py's), then one batch step of two copies and one single step of NEW_DT s (a size the block
  * need not hold), and prints the states, one number a line (%.17g); then the ideal controller's heat (STEPS x m)
  * holding every zone in [20, 24] C over STEPS steps of DT s from 21 degC under the same weather, every other
- * step active (b_heat read from the file B_HEAT: n x m numbers).
+ * step active (its response rows read from the file ROWS: their width w, then m x w numbers).
  */
 #include <math.h>
 #include <stdio.h>
@@ -76,13 +76,20 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < 2 * n; i++)
         printf("%.17g\n", x[i]);
-    double *b_heat = malloc(sizeof(double) * (size_t)n * m), *t = malloc(sizeof(double) * (size_t)steps);
+    double *t = malloc(sizeof(double) * (size_t)steps), *rows = NULL;
     double *site = malloc(sizeof(double) * 6 * (size_t)steps), *q_other = malloc(sizeof(double) * (size_t)steps * m);
     double *heat = malloc(sizeof(double) * (size_t)steps * m);
     unsigned char *controlled = malloc((size_t)m), *active = malloc((size_t)steps);
     FILE *fb = fopen(argv[5], "r");
-    for (int i = 0; i < n * m && fb != NULL; i++)
-        if (fscanf(fb, "%lf", &b_heat[i]) != 1) {
+    double width = 0.0;
+    if (fb != NULL && (fscanf(fb, "%lf", &width) != 1 || width < m || width > 1e7)) {
+        fclose(fb);
+        fb = NULL;
+    }
+    if (fb != NULL)
+        rows = malloc(sizeof(double) * (size_t)m * (size_t)width);
+    for (long i = 0; fb != NULL && i < (long)m * (long)width; i++)
+        if (fscanf(fb, "%lf", &rows[i]) != 1) {
             fclose(fb);
             fb = NULL;
         }
@@ -103,7 +110,7 @@ int main(int argc, char **argv)
         controlled[a] = 1;
     for (int i = 0; i < n; i++)
         x[i] = 21.0;
-    if (bear_ideal_loads(model, dt, steps, t, x, site, q_other, NULL, 1, b_heat, controlled, 20.0, 24.0, active,
+    if (bear_ideal_loads(model, dt, steps, t, x, site, q_other, NULL, 1, rows, controlled, 20.0, 24.0, active,
                          heat)) {
         fprintf(stderr, "%s\n", bear_error(model));
         return 1;
@@ -114,7 +121,7 @@ int main(int argc, char **argv)
     free(x);
     free(q);
     free(block);
-    free(b_heat);
+    free(rows);
     free(t);
     free(site);
     free(q_other);
