@@ -374,7 +374,7 @@ class EnvelopeGains:
         h[np.abs(h) < 1e-15 * np.abs(h).max(axis=1, keepdims=True)] = 0.0
         self._face_rows = sparse.csr_matrix(h) if h.size > SPARSE_FACES else h
         self._films_air = films.air[films.air >= 0]
-        self.film_owner = np.where(films.air >= 0, films.air, -1)  # each film's zone (-1: outside faces)
+        self.film_owner = films.air  # each film's zone (-1: outside faces)
         self._film_area, self._film_nominal, self._film_up = films.area, films.nominal, films.up
         self._film_g = np.diag(net.full_G)[films.node]  # W/K: each face's own conductance
         self._walton = walton(films.up)

@@ -1328,23 +1328,25 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
 {
     int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR], films = md->off[BEAR_BLOCK_FILMS];
     int width = m + md->n_c;
-    if (on && md->envelope) {
-        for (int a = 0; a < m; a++)
-            w->more[a] = q_other[a] + 1.0;
-        if (vector(md, md->z_end, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
-                   internal_gains, 1, 0.0))
-            return 1;
-    }
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], q_other, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
     compact(md, md->z, md->zc);
     if (apply(md, dt, md->zc, 1, free_t))
         return 1;
-    int heated = 0;
-    for (int a = 0; a < m; a++)
+    int heated = 0, leaves = 0;
+    for (int a = 0; a < m; a++) {
         q[a] = 0.0;
-    if (on) {
+        leaves |= controlled[a] && (free_t[a] < heating || free_t[a] > cooling);
+    }
+    if (on && leaves) { /* the response only where a zone needs heat: band_heat gives none otherwise */
+        if (md->envelope) {
+            for (int a = 0; a < m; a++)
+                w->more[a] = q_other[a] + 1.0;
+            if (vector(md, md->z_end, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5],
+                       occupants, internal_gains, 1, 0.0))
+                return 1;
+        }
         for (int j = 0; j < m; j++) {
             double d = md->envelope ? md->z_end[air + j] - md->z[air + j] : 1.0;
             for (int i = 0; i < m; i++)
