@@ -19,7 +19,8 @@ from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.validation.cases import Case, run_case
 from bear_fmu.validation.cli import main_sweep, main_validate, sweep_command
 from bear_fmu.validation.protocol_steps import parse_steps
-from bear_fmu.validation.sweep import Matrix
+from bear_fmu.cache import cache_dir
+from bear_fmu.validation.sweep import ROWS_NAMESPACE, Matrix, code_digest
 from bear_fmu.validation.compare import (
     FmuRun,
     _band_heat,
@@ -280,13 +281,25 @@ def test_trace_cache_and_sweep(week_case, tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(again.data, week_case[0].trace.data, check_exact=False, rtol=1e-5)
     code = main_sweep(["--buildings", "OfficeSmall", "--weathers", "Chicago", "--protocols", "free-float",
                        "--period", "01-01:01-07", "--warmup-days", "1", "--jobs", "1", "--no-figures",
-                       "--out", str(tmp_path)])
+                       "--no-reports", "--out", str(tmp_path)])
     assert code == 0
     summary = pd.read_csv(tmp_path / "summary.csv")
     # The one default physics: envelope where the model allows it, as in every other command.
     assert summary[["building", "protocol", "physics"]].values.tolist() == [["OfficeSmall", "free-float", "envelope"]]
     assert summary["error"].isna().all()
+    # Each row carries its cost: the harness's own seconds and EnergyPlus's, as the trace recorded them.
+    assert summary["zones"].tolist() == [len(again.zones)]
+    assert summary["bear_seconds"].iloc[0] > 0.0
+    assert summary["energyplus_seconds"].iloc[0] == pytest.approx(again.meta["energyplus_seconds"])
     assert "| OfficeSmall | Chicago | free-float | envelope |" in (tmp_path / "summary.md").read_text()
+    # A second sweep of the same case with the same code resumes from the stored rows instead of running it
+    # (the same seconds to the last digit: not measured again); a report needs the run, so it is not stored.
+    assert list((cache_dir() / ROWS_NAMESPACE).glob(f"{trace_dir(request).name}-c{code_digest()}-*.json"))
+    assert main_sweep(["--buildings", "OfficeSmall", "--weathers", "Chicago", "--protocols", "free-float",
+                       "--period", "01-01:01-07", "--warmup-days", "1", "--jobs", "1", "--no-figures",
+                       "--no-reports", "--out", str(tmp_path / "again")]) == 0
+    resumed = pd.read_csv(tmp_path / "again" / "summary.csv")
+    pd.testing.assert_frame_equal(resumed, summary)
 
 
 # ------------------------------------------------------------------------------- failures explain themselves

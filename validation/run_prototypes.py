@@ -111,7 +111,24 @@ def targets_markdown(table: pd.DataFrame, command: str) -> str:
                 f"{_error(r, 'heating')} | {_cell(r['cooling_eplus_kWh'] / 1000.0, 1)} | "
                 f"{_error(r, 'cooling')} | {_cell(r['load_hourly_cvrmse'], 1)} | {worst} | "
                 f"{r['targets']} |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + cost_markdown(table)) + "\n"
+
+
+def cost_markdown(table: pd.DataFrame) -> list[str]:
+    """The harness's own cost of an ideal-loads year per building against EnergyPlus's year of the same case."""
+    rows = table[(table["protocol"] == "ideal-loads") & table["bear_seconds"].notna()]
+    lines = ["", "## The harness's cost: an ideal-loads year at 900 s", "",
+             ("Per building, the median over its climates: the harness's own seconds (the ideal controller, the "
+              "FMU's year with its spin-up, the metrics) against EnergyPlus's seconds for the same case's year, as "
+              "recorded in the trace when EnergyPlus ran it (both with the matrix's other process beside them)."),
+             "", "| building | zones | EnergyPlus s | harness s | harness / EnergyPlus |", "|---|---|---|---|---|"]
+    slower = 0
+    for building, group in rows.groupby("building", sort=False):
+        eplus, bear = float(group["energyplus_seconds"].median()), float(group["bear_seconds"].median())
+        slower += bear > eplus
+        lines.append(f"| {building} | {group['zones'].iloc[0]} | {eplus:.0f} | {bear:.0f} | {bear / eplus:.2f} |")
+    lines += ["", f"The harness is slower than EnergyPlus on {slower} of {rows['building'].nunique()} buildings."]
+    return lines
 
 
 def _buildings(text: str) -> tuple[str, ...]:

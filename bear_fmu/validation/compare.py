@@ -36,6 +36,7 @@ same operations: tests/test_ideal_control.py); the FMU is stepped through the ta
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -352,6 +353,7 @@ def compare(trace: Trace, building: BuildingSpec, settings: ModelSettings, fmu_p
     protocol = trace.meta["protocol"]
     notes = []
     energy = monthly = hvac = None
+    started = time.perf_counter()  # the harness's own cost: controller, FMU run and metrics (EnergyPlus's apart)
     imposed = (trace.zone_frame("Q_control", zones).to_numpy() if protocol["name"] == "same-control"
                else np.zeros((n, len(zones))))
     inputs = fmu_inputs(trace, zones, physics, imposed, spinup_days)
@@ -375,22 +377,26 @@ def compare(trace: Trace, building: BuildingSpec, settings: ModelSettings, fmu_p
         energy["band_miss_K"] = miss
     reference = trace.zone_frame("T", zones)[keep]
     simulated = pd.DataFrame(run.T_means[keep], columns=zones, index=reference.index)
-    series = pd.DataFrame({"time": trace.data["time"].to_numpy()})
+    columns = {"time": trace.data["time"].to_numpy()}
     for i, z in enumerate(zones):
-        series[f"T_eplus[{z}]"] = trace.data[f"T[{z}]"].to_numpy()
-        series[f"T_fmu[{z}]"] = run.T_means[:, i]
-    series["T_out"] = trace.data["T_out"].to_numpy()
+        columns[f"T_eplus[{z}]"] = trace.data[f"T[{z}]"].to_numpy()
+        columns[f"T_fmu[{z}]"] = run.T_means[:, i]
+    columns["T_out"] = trace.data["T_out"].to_numpy()
+    series = pd.DataFrame(columns)
     # Under ideal loads (and in held zones) the thermostat sets the swing of conditioned zones: only the others float.
     controlled = set(trace.conditioned) if protocol["name"] == "ideal-loads" or held else set()
     floating = [z for z in zones if z not in controlled]
     swing = pd.Series(np.nan, index=zones, name="swing_ratio")
     if floating:
         swing[floating] = swing_ratio(reference[floating], simulated[floating], round(DAY_S / trace.step))
+    metrics = temperature_metrics(reference, simulated)
     case = {
         "building": building.name, "weather": trace.meta["weather"]["file"], "protocol": protocol["name"]
         + ("" if protocol.get("internal_gains", True) else "-no-gains"),
         "physics": physics, "period": trace.meta["period"], "step_s": trace.step, "warmup_days": warmup_days,
         "spinup_days": spinup_days, "energy_warmup_days": energy_warmup_days, "start_temperature": start_temperature,
+        "zones": len(zones), "bear_seconds": round(time.perf_counter() - started, 2),
+        "energyplus_seconds": trace.meta.get("energyplus_seconds"),  # as recorded when EnergyPlus ran the trace
     }
-    return Comparison(case, temperature_metrics(reference, simulated), series[keep].reset_index(drop=True), energy,
+    return Comparison(case, metrics, series[keep].reset_index(drop=True), energy,
                       monthly, hvac, notes, swing)

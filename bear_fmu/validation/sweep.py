@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import itertools
 import json
 import math
@@ -17,7 +19,7 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from bear_fmu.cache import atomic_write_bytes, atomic_write_text
+from bear_fmu.cache import atomic_write_bytes, atomic_write_text, entry_path, source_digest
 from bear_fmu.validation.cases import ENERGYPLUS_WARMUP, PHYSICS, Case, run_case
 from bear_fmu.validation.protocol_steps import Steps, check_seconds, check_steps, step_for
 from bear_fmu.energyplus.protocols import Period, Protocol
@@ -30,9 +32,10 @@ SUMMARY_COLUMNS = (
     "heating_hourly_nmbe", "heating_hourly_cvrmse", "cooling_hourly_nmbe", "cooling_hourly_cvrmse",
     "load_hourly_nmbe", "load_hourly_cvrmse", "swing_min", "swing_max", "band_miss_K",
     "worst_zone", "worst_zone_rmse", "worst_zone_bias",
-    "weather", "period", "step_s", "warmup_days", "spinup_days", "error",
+    "weather", "period", "step_s", "warmup_days", "spinup_days", "zones", "bear_seconds", "energyplus_seconds", "error",
 )
 ENGINES = ("local", "ray")  # where the cases run: this machine's processes, or Ray tasks
+ROWS_NAMESPACE = "case-rows"  # cache namespace: a finished case's summary rows, so that a stopped sweep resumes
 
 METHOD = [
     ("How: EnergyPlus runs each model with its HVAC removed (free-float; -no-gains also switches lights and plug "
@@ -119,9 +122,40 @@ def error_rows(case: Case, message: str) -> list[dict[str, Any]]:
     return [{**_case_base(case), "physics": p, "error": message} for p in case.physics]
 
 
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """A digest of every source file of the package and of the FMU builder: what a case's numbers depend on
+    besides its inputs (the trace and the case), so that rows cached by other code are never served."""
+    import fmu_build
+
+    roots = (Path(__file__).resolve().parents[1], Path(fmu_build.__file__).resolve().parent)
+    return source_digest(*sorted(p for root in roots for p in root.rglob("*") if p.suffix in {".py", ".c", ".h"}))
+
+
+def rows_key(case: Case) -> str | None:
+    """The cache key of a case's summary rows: its trace's key, the code's digest and the case itself; None for a
+    case whose rows are not cached (same-control, whose control is made afresh)."""
+    from bear_fmu.validation.traces import TraceRequest, trace_dir
+
+    if case.protocol.name == "same-control":
+        return None
+    trace = trace_dir(TraceRequest(case.building, case.weather, case.protocol, case.period, case.step, case.ground))
+    return f"{trace.name}-c{code_digest()}-{hashlib.sha256(repr(case).encode()).hexdigest()[:16]}"
+
+
 def run_one(case: Case, reports: bool, figures: bool, cache: bool) -> CaseOutcome:
-    """A worker: one case's summary rows and (if `reports`) its report files, made in a folder of its own."""
+    """A worker: one case's summary rows and (if `reports`) its report files, made in a folder of its own. With
+    `cache` and no reports, a case that ran to its end before with the same code and trace is not run again."""
     base = _case_base(case)
+    try:
+        key = rows_key(case) if cache and not reports else None
+    except Exception:  # noqa: BLE001 -- a case that cannot even be named fails below, with its own message
+        key = None
+    if key is not None:
+        try:
+            return CaseOutcome(json.loads(entry_path(ROWS_NAMESPACE, key).read_text(encoding="utf-8")), {})
+        except (FileNotFoundError, ValueError):
+            pass
     with tempfile.TemporaryDirectory(prefix="bear-fmu-case-") as tmp:
         folder = Path(tmp)
         try:
@@ -134,6 +168,8 @@ def run_one(case: Case, reports: bool, figures: bool, cache: bool) -> CaseOutcom
     for c in result.comparisons:
         row = {**base, **c.summary(), "climate": base["climate"], "protocol": case.protocol.label}
         rows.append({k: row.get(k) for k in SUMMARY_COLUMNS})
+    if key is not None:  # only a case that ran to its end: a failure is tried again next time
+        atomic_write_text(entry_path(ROWS_NAMESPACE, key), json.dumps(rows, default=float))
     return CaseOutcome(rows, files)
 
 
