@@ -5,13 +5,20 @@ and hour k of the year, [k, k+1) h local standard time (the EPW row that holds t
 - beam: the hour's mean of max(cos theta, 0), theta the angle of incidence (pvlib solar position and
   `irradiance.aoi`), zero while the sun is below the horizon; for glazing weighted by its angular
   transmittance IAM(theta) = physical(theta)^panes (pvlib's Fresnel-and-absorption model of one pane);
-- sky, ground: the isotropic plane-of-array view factors (pvlib `irradiance.isotropic`, `get_ground_diffuse`),
-  the ground one times the ground reflectance; for glazing times the hemispherical mean of IAM over the sky
-  and the ground (pvlib `iam.marion_integrate`).
-Plane-of-array irradiance is then DNI beam + DHI sky + GHI ground, linear in the weather (bear_fmu.model.gains).
+- sky: the hour's plane-of-array sky diffuse per W/m2 of DHI under Perez et al.'s (1990) anisotropic sky, as
+  EnergyPlus's (pvlib `irradiance.perez`, all-sites composite coefficients: circumsolar and horizon brightening
+  from the hour's DNI and DHI of the weather file and the sun's position); the isotropic view factor in an hour
+  without diffuse light. An isotropic sky gives a south wall in Fairbanks two thirds of EnergyPlus's sky diffuse;
+- ground: the isotropic view factor times the ground reflectance (pvlib `get_ground_diffuse`);
+- for glazing, sky and ground times the hemispherical mean of IAM over the sky and the ground (pvlib
+  `iam.marion_integrate`).
+Plane-of-array irradiance is then DNI beam + DHI sky + GHI ground, linear in the hour's weather
+(bear_fmu.model.gains); the sky factors are those of the weather file's hours.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -56,41 +63,86 @@ def _beam(zenith: np.ndarray, sun_azimuth: np.ndarray, azimuth: float, tilt: flo
     return factor.mean(axis=1)
 
 
-def _diffuse(tilt: float, ground_reflectance: float, panes: int) -> tuple[float, float]:
-    """(sky, ground) factors of one orientation: isotropic view factors [x hemispherical IAM for glazing]."""
+@dataclass(frozen=True)
+class SkyLight:
+    """The hours' diffuse and direct light (W/m2) and the sun's per sub-hour point, for Perez's sky."""
+
+    dhi: np.ndarray  # (n_hours,)
+    dni: np.ndarray  # (n_hours,)
+    zenith: np.ndarray  # (n_hours, SUBSTEPS), degrees
+    azimuth: np.ndarray  # (n_hours, SUBSTEPS), degrees
+    extraterrestrial: np.ndarray  # (n_hours, SUBSTEPS), W/m2 normal to the sun
+    airmass: np.ndarray  # (n_hours, SUBSTEPS), relative
+
+
+def _sky_light(zenith: np.ndarray, sun_azimuth: np.ndarray, dni: np.ndarray, dhi: np.ndarray) -> SkyLight:
+    """The hours' light and sun positions for `_sky` (the year's calendar as `_sun`'s)."""
     import pvlib
 
-    sky = float(pvlib.irradiance.isotropic(tilt, 1.0))
-    ground = float(pvlib.irradiance.get_ground_diffuse(tilt, 1.0, albedo=ground_reflectance))
-    if panes:
-        def iam(aoi: np.ndarray) -> np.ndarray:
-            return pane_iam(aoi, panes)
+    n_hours = zenith.shape[0]
+    days = 1 + np.arange(n_hours) // 24
+    extra = np.broadcast_to(np.asarray(pvlib.irradiance.get_extra_radiation(days), dtype=float)[:, None],
+                            zenith.shape)
+    airmass = np.asarray(pvlib.atmosphere.get_relative_airmass(zenith), dtype=float)
+    return SkyLight(np.asarray(dhi, dtype=float)[:n_hours], np.asarray(dni, dtype=float)[:n_hours], zenith,
+                    sun_azimuth, extra, airmass)
 
-        sky *= float(pvlib.iam.marion_integrate(iam, tilt, "sky"))
-        ground *= float(pvlib.iam.marion_integrate(iam, tilt, "ground")) if tilt > 0 else 1.0
-    return sky, ground
+
+def _sky(light: SkyLight, azimuth: float, tilt: float) -> np.ndarray:
+    """Hour-mean sky diffuse per W/m2 of DHI on one orientation under Perez's sky, shape (n_hours,)."""
+    import pvlib
+
+    n, k = light.zenith.shape
+    with np.errstate(invalid="ignore", divide="ignore"):  # the sun below the horizon: no anisotropic part
+        poa = pvlib.irradiance.perez(tilt, azimuth, np.repeat(light.dhi, k), np.repeat(light.dni, k),
+                                     light.extraterrestrial.ravel(), light.zenith.ravel(), light.azimuth.ravel(),
+                                     light.airmass.ravel(), model="allsitescomposite1990")
+    poa = np.nan_to_num(np.asarray(poa, dtype=float)).reshape(n, k).mean(axis=1)
+    lit = light.dhi > 0.0
+    return np.where(lit, poa / np.where(lit, light.dhi, 1.0), float(pvlib.irradiance.isotropic(tilt, 1.0)))
+
+
+def _hemispherical(tilt: float, ground_reflectance: float, panes: int) -> tuple[float, float]:
+    """(sky IAM, ground factor) of one orientation: the sky's hemispherical mean IAM (1 for opaque faces) and the
+    ground's isotropic view factor times the reflectance [x its hemispherical IAM for glazing]."""
+    import pvlib
+
+    ground = float(pvlib.irradiance.get_ground_diffuse(tilt, 1.0, albedo=ground_reflectance))
+    if not panes:
+        return 1.0, ground
+
+    def iam(aoi: np.ndarray) -> np.ndarray:
+        return pane_iam(aoi, panes)
+
+    ground *= float(pvlib.iam.marion_integrate(iam, tilt, "ground")) if tilt > 0 else 1.0
+    return float(pvlib.iam.marion_integrate(iam, tilt, "sky")), ground
 
 
 def solar_geometry(latitude: float, longitude: float, time_zone: float,
-                   opaque_keys: list[tuple[float, float]], window_keys: list[tuple],
-                   ground_reflectance: float = 0.2, n_hours: int = 8760,
+                   opaque_keys: list[tuple[float, float]], window_keys: list[tuple], dni: np.ndarray,
+                   dhi: np.ndarray, ground_reflectance: float = 0.2, n_hours: int = 8760,
                    sunlit: dict[str, np.ndarray] | None = None) -> SolarGeometry:
     """The hourly geometry of the given orientation groups at a site (degrees north/east, time zone in h).
 
-    sunlit: per shaded window (a window key's fourth item) its hourly sunlit fraction, EnergyPlus's shading of the
-    model's shading surfaces, scaling its beam factor.
+    dni, dhi: the weather file's hourly direct normal and diffuse horizontal light (W/m2, row k the hour [k, k+1)),
+    which shape Perez's sky. sunlit: per shaded window (a window key's fourth item) its hourly sunlit fraction,
+    EnergyPlus's shading of the model's shading surfaces, scaling its beam factor.
     """
+    if min(len(dni), len(dhi)) < n_hours:
+        raise ValueError(f"the sky needs {n_hours} hours of DNI and DHI, got {len(dni)} and {len(dhi)}")
     zenith, sun_az = _sun(latitude, longitude, time_zone, n_hours)
+    light = _sky_light(zenith, sun_az, dni, dhi)
     window_keys = [(k[0], k[1], k[2], k[3] if len(k) > 3 else "") for k in window_keys]  # unshaded: no fourth
 
     def table(keys: list[tuple], panes_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         beam = np.zeros((n_hours, len(keys)))
-        sky = np.zeros(len(keys))
+        sky = np.zeros((n_hours, len(keys)))
         ground = np.zeros(len(keys))
         for g, key in enumerate(keys):
             azimuth, tilt, panes = float(key[0]), float(key[1]), panes_of(key)
             beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, panes)
-            sky[g], ground[g] = _diffuse(tilt, ground_reflectance, panes)
+            sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, panes)
+            sky[:, g] = _sky(light, azimuth, tilt) * sky_iam
         return beam, sky, ground
 
     ob, osky, ognd = table(list(opaque_keys), lambda key: 0)

@@ -72,15 +72,15 @@ def synthetic_schedules(rng: np.random.Generator, zones: tuple[str, ...] = ("A",
 
 
 def synthetic_solar(data: EnvelopeData) -> SolarGeometry:
-    """A daily sun: beam factors following a half sine from 6:00 to 18:00, constant view factors."""
+    """A daily sun: beam factors following a half sine from 6:00 to 18:00, constant sky and ground factors."""
     hour = np.arange(HOURS) % 24
     sun = np.clip(np.sin(np.pi * (hour - 6) / 12.0), 0.0, None)
     og, wg = opaque_groups(data.elements), window_groups(data.windows)
     return SolarGeometry(
         opaque_keys=tuple(og), opaque_beam=np.column_stack([sun * (0.4 + 0.1 * k) for k in range(len(og))]),
-        opaque_sky=np.full(len(og), 0.5), opaque_ground=np.full(len(og), 0.1),
+        opaque_sky=np.full((HOURS, len(og)), 0.5), opaque_ground=np.full(len(og), 0.1),
         window_keys=tuple(wg), window_beam=np.column_stack([sun * 0.35 for _ in wg]),
-        window_sky=np.full(len(wg), 0.45), window_ground=np.full(len(wg), 0.08))
+        window_sky=np.full((HOURS, len(wg)), 0.45), window_ground=np.full(len(wg), 0.08))
 
 
 def two_zone_spec(with_schedules: bool = True, seed: int = 7) -> BuildingSpec:

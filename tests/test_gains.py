@@ -9,7 +9,9 @@ import pytest
 
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.energyplus.envelope import forced_convection
-from bear_fmu.model.envelope import H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, windward_factor
+from bear_fmu.model.envelope import (
+    H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, window_absorptance, windward_factor,
+)
 from bear_fmu.model.gains import Schedules, Ventilation
 from bear_fmu.model.grid import grid_building
 from bear_fmu.model.occupancy import sensible_heat
@@ -123,8 +125,15 @@ def test_transmitted_beam_lands_on_the_floor():
     src[gains.film_columns] = 0.0
     q = gains.W_full @ src
     (floor_in,) = _nodes(model, "A_floor:in[A]")
-    beam = 800.0 * 0.35  # synthetic window beam factor at noon
-    assert q[floor_in] == pytest.approx(6.0 * 0.3 * beam)
+    beam = 6.0 * 0.3 * 800.0 * 0.35  # W: window area x tau x DNI x the synthetic beam factor at noon
+    # As EnergyPlus's FullExterior: the floor absorbs 0.7 of the beam and reflects the rest as diffuse light,
+    # which zone A's faces absorb by area x absorptance (wall 30, floor 100, ceiling 100, mass 80 m2, all 0.7)
+    # and its window by area x (absorptance + transmittance), the transmitted part lost outside.
+    window = two_zone_envelope().windows[0]
+    faces = 0.7 * (30.0 + 100.0 + 100.0 + 80.0) + 6.0 * (window_absorptance(window) + 0.3)
+    assert q[floor_in] == pytest.approx(beam * (0.7 + 0.3 * 0.7 * 100.0 / faces))
+    (ceiling_in,) = _nodes(model, "A_ceiling:in[A]")
+    assert q[ceiling_in] == pytest.approx(beam * 0.3 * 0.7 * 100.0 / faces)  # the reflected part, diffuse
 
 
 def test_schedules_round_trip():

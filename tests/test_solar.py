@@ -1,6 +1,11 @@
-"""Solar geometry: the sun's position against spherical trigonometry, plane-of-array irradiance against pvlib."""
+"""Solar geometry: the sun's position against spherical trigonometry, plane-of-array irradiance against pvlib,
+the sky's diffuse light on walls against EnergyPlus's."""
 
 from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -11,6 +16,8 @@ pvlib = pytest.importorskip("pvlib")
 from bear_fmu.solar import SUBSTEPS, solar_geometry  # noqa: E402
 
 DENVER = (39.74, -104.99, -7.0)
+HOURS = 24 * 365
+DARK = (np.zeros(HOURS), np.zeros(HOURS))  # (DNI, DHI): no light, the sky's isotropic view factors
 JUNE_21_NOON = (171 * 24 + 12)  # hour [12:00, 13:00) local standard time of 21 June (day 172)
 SOUTH_WALL, ROOF, EAST_WALL = (180.0, 90.0), (0.0, 0.0), (90.0, 90.0)
 
@@ -29,36 +36,72 @@ def _sun_by_hand(day_of_year: int, hour: float, lat: float, lon: float, tz: floa
 
 
 def test_hour_mean_beam_factors_follow_the_sun():
-    geo = solar_geometry(*DENVER, [ROOF, SOUTH_WALL], [], n_hours=24 * 365)
+    geo = solar_geometry(*DENVER, [ROOF, SOUTH_WALL], [], *DARK, n_hours=HOURS)
     times = JUNE_21_NOON % 24 + (np.arange(SUBSTEPS) + 0.5) / SUBSTEPS
     cos_z, cos_south = _sun_by_hand(172, times, *DENVER)
     roof, wall = geo.opaque_beam[JUNE_21_NOON]
     assert roof == pytest.approx(cos_z.mean(), rel=5e-3)
     assert wall == pytest.approx(np.clip(cos_south, 0, None).mean(), rel=2e-2)
     assert geo.opaque_beam[JUNE_21_NOON - 12, :].max() == 0.0  # midnight: no sun
-    assert geo.opaque_sky.tolist() == pytest.approx([1.0, 0.5])
+    assert geo.opaque_sky[JUNE_21_NOON].tolist() == pytest.approx([1.0, 0.5])  # unlit: isotropic
     assert geo.opaque_ground.tolist() == pytest.approx([0.0, 0.1])
 
 
 def test_plane_of_array_irradiance_matches_pvlib():
-    """DNI beam + DHI sky + GHI ground equals pvlib's isotropic POA averaged over the same sub-hour times."""
-    geo = solar_geometry(*DENVER, [EAST_WALL], [], ground_reflectance=0.25, n_hours=24 * 365)
+    """DNI beam + DHI sky + GHI ground equals pvlib's Perez POA averaged over the same sub-hour times."""
     hour = 171 * 24 + 8  # 08:00-09:00 on 21 June: the east wall in full sun
+    dni, dhi, ghi = 750.0, 110.0, 600.0
+    light = np.zeros(HOURS), np.zeros(HOURS)
+    light[0][hour], light[1][hour] = dni, dhi
+    geo = solar_geometry(*DENVER, [EAST_WALL], [], *light, ground_reflectance=0.25, n_hours=HOURS)
     local = pd.Timestamp("2001-06-21 08:00") + pd.to_timedelta((np.arange(SUBSTEPS) + 0.5) / SUBSTEPS, unit="h")
     sun = pvlib.solarposition.get_solarposition((local + pd.Timedelta(hours=7)).tz_localize("UTC"), *DENVER[:2])
-    dni, dhi, ghi = 750.0, 110.0, 600.0
-    poa = pvlib.irradiance.get_total_irradiance(90.0, 90.0, sun["apparent_zenith"], sun["azimuth"], dni, ghi, dhi,
-                                                albedo=0.25, model="isotropic")["poa_global"].mean()
-    ours = dni * geo.opaque_beam[hour, 0] + dhi * geo.opaque_sky[0] + ghi * geo.opaque_ground[0]
+    poa = pvlib.irradiance.get_total_irradiance(
+        90.0, 90.0, sun["apparent_zenith"], sun["azimuth"], dni, ghi, dhi, albedo=0.25, model="perez",
+        dni_extra=pvlib.irradiance.get_extra_radiation(172), airmass=pvlib.atmosphere.get_relative_airmass(
+            sun["apparent_zenith"]), model_perez="allsitescomposite1990")["poa_global"].mean()
+    ours = dni * geo.opaque_beam[hour, 0] + dhi * geo.opaque_sky[hour, 0] + ghi * geo.opaque_ground[0]
     assert ours == pytest.approx(poa, rel=1e-9)
+    # A sunlit east wall in the morning sees more of the sky's light than an isotropic sky gives it.
+    assert geo.opaque_sky[hour, 0] > 0.5 * 1.2
+
+
+def test_sky_diffuse_on_walls_matches_energyplus(shared_dir: Path, tmp_path: Path) -> None:
+    """A year of sky diffuse on the four walls of ASHRAE 140's box in Fairbanks: EnergyPlus's (its anisotropic
+    sky) against ours from the same weather file; an isotropic sky would miss the south wall's by a third."""
+    from bear_fmu.energyplus.runner import run_energyplus
+    from bear_fmu.weather import read_epw
+
+    model = json.loads((Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models"
+                        / "600FF.epJSON").read_text())
+    name = "Surface Outside Face Incident Sky Diffuse Solar Radiation Rate per Area"
+    model["Output:Variable"] = {"sky": {"key_value": "*", "variable_name": name, "reporting_frequency": "Hourly"}}
+    model["Output:SQLite"] = {"sql": {"option_type": "Simple"}}
+    (tmp_path / "box.epJSON").write_text(json.dumps(model))
+    epw = shared_dir / "weather" / "USA_AK_Fairbanks.Intl.AP.702610_TMY3.epw"
+    out = run_energyplus(tmp_path / "box.epJSON", epw, tmp_path / "run", progress=False)
+    with sqlite3.connect(out / "eplusout.sql") as db:
+        totals = dict(db.execute(
+            "select d.KeyValue, sum(r.Value) from ReportData r join ReportDataDictionary d on "
+            "r.ReportDataDictionaryIndex = d.ReportDataDictionaryIndex where d.Name = ? group by d.KeyValue",
+            (name,)).fetchall())
+    weather = read_epw(epw)
+    walls = {"ZONE SOUTH WALL": 180.0, "ZONE EAST WALL": 90.0, "ZONE NORTH WALL": 0.0, "ZONE WEST WALL": 270.0}
+    geo = solar_geometry(weather.latitude, weather.longitude, weather.time_zone,
+                         [(azimuth, 90.0) for azimuth in walls.values()], [], weather.data["dni"].to_numpy(),
+                         weather.data["dhi"].to_numpy())
+    ours = weather.data["dhi"].to_numpy() @ geo.opaque_sky
+    theirs = np.array([totals[wall] for wall in walls])
+    assert ours == pytest.approx(theirs, rel=0.04)
+    assert 0.5 * weather.data["dhi"].sum() < 0.7 * theirs[0]  # isotropic: a third short on the south wall
 
 
 def test_glazing_transmits_less_at_grazing_incidence():
-    geo = solar_geometry(*DENVER, [SOUTH_WALL], [(180.0, 90.0, 1), (180.0, 90.0, 2)], n_hours=24 * 365)
+    geo = solar_geometry(*DENVER, [SOUTH_WALL], [(180.0, 90.0, 1), (180.0, 90.0, 2)], *DARK, n_hours=HOURS)
     december_noon = 354 * 24 + 12
     ratio = geo.window_beam / geo.opaque_beam[:, [0]].clip(1e-12)
     # South wall at noon: incidence ~74 degrees in June, ~27 in December; two panes lose more than one.
     assert ratio[JUNE_21_NOON, 1] < ratio[JUNE_21_NOON, 0] < ratio[december_noon, 0] <= 1.0
     assert ratio[december_noon, 1] > 0.95
     assert ratio[JUNE_21_NOON, 1] < 0.7
-    assert 0.0 < geo.window_sky[1] < geo.window_sky[0] < geo.opaque_sky[0]
+    assert 0.0 < geo.window_sky[0, 1] < geo.window_sky[0, 0] < geo.opaque_sky[0, 0]

@@ -636,7 +636,8 @@ def load_envelope_building(source: Source, weather: Source, *, ground12: list[fl
         envelope = EnvelopeData.from_dict(data[ENVELOPE_KEY])
         sunlit = {name: np.asarray(values) for name, values in data.pop(SUNLIT_KEY).items()}
         solar = solar_geometry(epw.latitude, epw.longitude, epw.time_zone, opaque_groups(envelope.elements),
-                               window_groups(envelope.windows), envelope.ground_reflectance, sunlit=sunlit)
+                               window_groups(envelope.windows), epw.data["dni"].to_numpy(),
+                               epw.data["dhi"].to_numpy(), envelope.ground_reflectance, sunlit=sunlit)
         data[SOLAR_KEY] = solar.to_dict()
         data[SITE_KEY] = {"weather_file": epw_path.name, "latitude": epw.latitude, "longitude": epw.longitude,
                           "time_zone": epw.time_zone, "ground_temperatures": ground}

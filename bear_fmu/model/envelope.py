@@ -16,7 +16,9 @@ SI units, temperatures in degC. Per zone i:
   TARP's at the face's own temperature difference (`natural_convection`, gains.py), and h_r to
   eps sigma (T_s^2 + T_star^2)(T_s + T_star) at the step's temperatures (`RadiantMaps`). q_s: the radiant gains
   (by area x emissivity), the short-wave ones and the transmitted diffuse solar (by area x solar
-  absorptance), the transmitted beam (on the floors), see gains.py;
+  absorptance; a window by area x (absorptance + transmittance), its transmitted part lost outside), the
+  transmitted beam on the floors, which reflect their 1 - absorptance of it as diffuse (`_distribution`), see
+  gains.py;
 - exterior elements: an outside face o (massless): 0 = (T_out - T_o) A / R_se + (T_1 - T_o) A / R_0
   + alpha A E_poa - eps F_sky beta A sigma (T_out^4 - T_sky^4) (sol-air, sky long-wave; R_se = `outside_film`,
   ISO 6946 at the surface's mean wind speed, in the state matrix; where the model declares EnergyPlus's TARP
@@ -418,6 +420,14 @@ def window_film(w: Window) -> tuple[float, float]:
     return inside_film("wall", w.emissivity) if w.tilt > 45 else inside_film("ceiling", w.emissivity, "up")
 
 
+def window_absorptance(w: Window) -> float:
+    """The solar absorptance of a window's glazing: its inward-flowing part SHGC - tau over the share of heat
+    absorbed at its inside face that flows inward (steady state); taken for light from either side."""
+    h_c, h_r = window_film(w)
+    inward = 1.0 - 1.0 / ((h_c + h_r) * (w.outside_resistance + w.glass_resistance + 1.0 / (h_c + h_r)))
+    return (w.shgc - w.transmittance) / inward
+
+
 def _zone_lookup(data: EnvelopeData, order: list[str]) -> dict[str, int]:
     """Zone name (casefolded) -> state index of its air node."""
     positions = {z.casefold(): i for i, z in enumerate(order)}
@@ -572,12 +582,12 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
                                                                    dict[int, list[tuple[int, float, float]]]]:
     """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces.
 
-    Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, is floor) tuples.
+    Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, floor area) tuples.
     faces: gets a `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside face.
     """
     zone_of = _zone_lookup(data, order)
     placed: list[tuple[Element, int, int | None]] = []
-    surfaces: dict[int, list[tuple[int, float, float, bool]]] = {i: [] for i in range(len(order))}
+    surfaces: dict[int, list[tuple[int, float, float, float]]] = {i: [] for i in range(len(order))}
 
     def inside_node(e: Element, zone: int, label: str, up: float) -> int:
         """An inside surface node of element e in a zone, joined to its air and star nodes; `up` as in FilmMaps."""
@@ -587,7 +597,7 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
         net.link(node, star[zone], h_r * e.area)
         links.append((node, star[zone], zone, e.area, e.emissivity_in))
         surfaces[zone].append((node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
-                               e.position == "floor"))
+                               e.area if e.position == "floor" else 0.0))
         faces.append((node, zone, e.area, h_c, up, 0.0, 0.0, 0.0))
         return node
 
@@ -669,20 +679,29 @@ def _reduce(net: _Net, n_zones: int) -> EnvelopeNetwork:
         node_index={nm: i for i, nm in enumerate(net.names)}, full_capacity=cap, full_G=G, full_b=Bb)
 
 
-def _distribution(surfaces: list[tuple[int, float, float, bool]], n_all: int, which: str) -> np.ndarray:
-    """Weights (summing to 1) over the full network of a zone's surfaces: 'radiant', 'shortwave' or 'beam'."""
+def _distribution(surfaces: list[tuple[int, float, float, float]], n_all: int, which: str) -> np.ndarray:
+    """Shares over the full network of what a zone's surfaces absorb of its 'radiant' (long-wave), 'shortwave'
+    (diffuse) or 'beam' light; node -1: what leaves through its windows, in the total but placed nowhere.
+
+    As EnergyPlus's (FullExterior): diffuse light is absorbed in proportion to area x solar absorptance, a
+    window taking area x (its back transmittance, lost, + its absorptance); the beam falls on the floors (by
+    area), which absorb their absorptance of it and reflect the rest as diffuse light; no floor: all diffuse.
+    """
     w = np.zeros(n_all)
-    for node, a_eps, a_alpha, is_floor in surfaces:
-        if which == "radiant":
-            w[node] += a_eps
-        elif which == "shortwave":
-            w[node] += a_alpha
-        elif is_floor:
-            w[node] += a_alpha
-    if which == "beam" and w.sum() <= 0:  # no floor: the beam lands on whatever the zone has
-        return _distribution(surfaces, n_all, "shortwave")
-    total = w.sum()
-    return w / total if total > 0 else w
+    if which == "beam":
+        floors = [(node, a_alpha, area) for node, _, a_alpha, area in surfaces if area > 0]
+        area = sum(f[2] for f in floors)
+        if area <= 0:
+            return _distribution(surfaces, n_all, "shortwave")
+        for node, a_alpha, _ in floors:
+            w[node] += a_alpha / area
+        return w + (1.0 - w.sum()) * _distribution(surfaces, n_all, "shortwave")
+    weights = [(node, a_eps if which == "radiant" else a_alpha) for node, a_eps, a_alpha, _ in surfaces]
+    total = sum(weight for _, weight in weights)
+    for node, weight in weights:
+        if node >= 0 and total > 0:
+            w[node] += weight / total
+    return w
 
 
 def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
@@ -730,7 +749,8 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         net.link(node, air[zone], h_c * w.area)
         net.link(node, star[zone], h_r * w.area)
         links.append((node, star[zone], zone, w.area, w.emissivity))
-        surfaces[zone].append((node, w.area * w.emissivity, w.area * (1.0 - w.transmittance), False))
+        surfaces[zone].append((node, w.area * w.emissivity, w.area * window_absorptance(w), 0.0))
+        surfaces[zone].append((-1, 0.0, w.area * w.transmittance, 0.0))  # transmitted back out: lost
         window_nodes.append((w, node, outside))
     g_inf = np.zeros(m)
     for name, value in (infiltration_mean or {}).items():
@@ -770,9 +790,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         g = wg.index(window_group(w))
         # The absorbed, inward-flowing part (SHGC - tau) is injected at the glazing's inside face, scaled so
         # that in steady state the zone receives exactly it (the rest of the injection flows back out).
-        h_c, h_r = window_film(w)
-        inward = 1.0 - 1.0 / ((h_c + h_r) * (w.outside_resistance + w.glass_resistance + 1.0 / (h_c + h_r)))
-        absorbed = w.area * (w.shgc - w.transmittance) / inward * unit[:, node]
+        absorbed = w.area * window_absorptance(w) * unit[:, node]
         w_beam[:, g] += w.area * w.transmittance * beam[:, zone] + absorbed
         w_diff[:, g] += w.area * w.transmittance * sw[:, zone] + absorbed
         sky -= sky_longwave_loss(w.sky_view, w.tilt, w.emissivity) * w.area * unit[:, outside]

@@ -172,10 +172,11 @@ class Schedules:
 class SolarGeometry:
     """Hourly solar geometry of the orientation groups, row k for the hour [k, k+1) h (local standard time).
 
-    opaque: keys (azimuth, tilt), beam (n_h, groups) = hour-mean cos+ of the incidence angle, sky and ground
-    (groups,) = the isotropic view factors, ground times the ground reflectance. windows: keys (azimuth,
-    tilt, panes, shading), beam weighted by the angular transmittance (and a shaded window's sunlit fraction),
-    sky and ground by its hemispherical means.
+    opaque: keys (azimuth, tilt), beam (n_h, groups) = hour-mean cos+ of the incidence angle, sky (n_h, groups) =
+    the hour's plane-of-array sky diffuse per W/m2 of DHI (Perez's anisotropic sky, bear_fmu.solar), ground
+    (groups,) = the isotropic view factor times the ground reflectance. windows: keys (azimuth, tilt, panes,
+    shading), beam weighted by the angular transmittance (and a shaded window's sunlit fraction), sky and ground
+    by its hemispherical means.
     """
 
     opaque_keys: tuple[tuple[float, float], ...]
@@ -191,9 +192,9 @@ class SolarGeometry:
         """A JSON-compatible dict."""
         return {
             "opaque_keys": [list(k) for k in self.opaque_keys], "opaque_beam": encode_array(self.opaque_beam),
-            "opaque_sky": self.opaque_sky.tolist(), "opaque_ground": self.opaque_ground.tolist(),
+            "opaque_sky": encode_array(self.opaque_sky), "opaque_ground": self.opaque_ground.tolist(),
             "window_keys": [list(k) for k in self.window_keys], "window_beam": encode_array(self.window_beam),
-            "window_sky": self.window_sky.tolist(), "window_ground": self.window_ground.tolist(),
+            "window_sky": encode_array(self.window_sky), "window_ground": self.window_ground.tolist(),
         }
 
     @classmethod
@@ -202,12 +203,12 @@ class SolarGeometry:
         return cls(
             opaque_keys=tuple((float(a), float(t)) for a, t in data["opaque_keys"]),
             opaque_beam=decode_array(data["opaque_beam"]).reshape(-1, len(data["opaque_keys"])),
-            opaque_sky=np.asarray(data["opaque_sky"], dtype=float),
+            opaque_sky=decode_array(data["opaque_sky"]).reshape(-1, len(data["opaque_keys"])),
             opaque_ground=np.asarray(data["opaque_ground"], dtype=float),
             window_keys=tuple((float(k[0]), float(k[1]), int(k[2]), str(k[3]) if len(k) > 3 else "")
                               for k in data["window_keys"]),
             window_beam=decode_array(data["window_beam"]).reshape(-1, len(data["window_keys"])),
-            window_sky=np.asarray(data["window_sky"], dtype=float),
+            window_sky=decode_array(data["window_sky"]).reshape(-1, len(data["window_keys"])),
             window_ground=np.asarray(data["window_ground"], dtype=float),
         )
 
@@ -338,12 +339,12 @@ class EnvelopeGains:
             iw = _reorder(solar.window_keys, model.window_groups, "window")
             beam = np.hstack([solar.opaque_beam[:, io], solar.window_beam[:, iw], np.zeros((solar.opaque_beam.shape[0],
                                                                                            wg))])
-            fixed = np.concatenate([solar.opaque_sky[io], np.zeros(wg), solar.window_sky[iw]]), \
-                np.concatenate([solar.opaque_ground[io], np.zeros(wg), solar.window_ground[iw]])
+            sky = np.hstack([solar.opaque_sky[:, io], np.zeros((beam.shape[0], wg)), solar.window_sky[:, iw]])
+            ground = np.concatenate([solar.opaque_ground[io], np.zeros(wg), solar.window_ground[iw]])
             # Per hour i, the rows that (DNI, DNI f, DHI, GHI) weight: the beam factors at i, their change to
-            # the next hour (linear in time within the hour), and the sky and ground view factors.
+            # the next hour (linear in time within the hour), the hour's sky factors and the ground view factors.
             self._sun_h = np.ascontiguousarray(np.stack(
-                [beam, np.roll(beam, -1, axis=0) - beam, *(np.broadcast_to(v, beam.shape) for v in fixed)], axis=1))
+                [beam, np.roll(beam, -1, axis=0) - beam, sky, np.broadcast_to(ground, beam.shape)], axis=1))
             self._solar_hours = beam.shape[0]
         # Schedules and sun positions on the same hours: one hour index serves both.
         self._shared_hours = (self._has_sun and solar is not None and schedules is not None
