@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from bear_fmu.model import BuildingModel, ModelSettings
-from bear_fmu.energyplus.envelope import forced_convection
+from bear_fmu.energyplus.envelope import doe2_roughness, forced_convection
+from bear_fmu.model.exterior import doe2_convection, doe2_film
 from bear_fmu.model.envelope import (
-    H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, window_absorptance, windward_factor,
+    H_CONV_MIN, SCHEDULES_KEY, EnvelopeData, natural_convection, outside_film, window_absorptance, windward_factor,
 )
 from bear_fmu.model.gains import Schedules, Ventilation
 from bear_fmu.model.grid import grid_building
@@ -209,8 +210,21 @@ def test_forced_convection_from_the_surface_geometry_and_roughness():
     forced = forced_convection(model)
     assert forced["WALL 1"] == pytest.approx(2.537 * 1.11 * np.sqrt(26.0 / 30.0))
     assert forced["WINDOW 1"] == pytest.approx(2.537 * 1.0 * np.sqrt(26.0 / 30.0))  # glass: very smooth
+    assert doe2_roughness(model) == {}
     del model["SurfaceConvectionAlgorithm:Outside"]  # EnergyPlus's default exterior algorithm is DOE-2's
     assert forced_convection(model) == {}
+    assert doe2_roughness(model) == {"WALL 1": 1.11, "WINDOW 1": 1.0}
+
+
+def test_doe2_films_by_hand():
+    """DOE-2's exterior convection at 3 m/s on a medium-rough wall: h_n = 1.31 (TARP's upright face at 1 K);
+    windward hypot(1.31, 3.26 * 3^0.89) = 8.766, leeward hypot(1.31, 3.55 * 3^0.617) = 7.119, their mean 7.943;
+    1.31 + 1.52 (7.943 - 1.31) = 11.39 W/m2K, against ISO 6946's 4 + 4 v = 16."""
+    assert doe2_convection(1.52, 3.0, 0.0) == pytest.approx(11.39, abs=0.01)
+    assert doe2_convection(1.0, 0.0, 0.0) == pytest.approx(1.31, abs=1e-3)  # no wind: natural convection alone
+    radiative = 4.0 * 0.9 * 5.670374419e-8 * 293.15 ** 3
+    assert doe2_film(1.52, 3.0, 0.9, 0.0) == pytest.approx(1.0 / (11.39 + radiative), rel=1e-3)
+    assert doe2_film(1.52, 3.0, 0.9, 0.0) > outside_film(3.0, 0.9)  # a weaker film than ISO 6946's
 
 
 def test_an_inside_film_moves_heat_from_a_warm_face_to_the_air_quasi_steadily():

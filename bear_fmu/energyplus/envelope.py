@@ -24,11 +24,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import sys
 import tempfile
 import warnings
 from collections import defaultdict
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Union
 
@@ -53,8 +55,8 @@ from bear_fmu.model.envelope import (
 )
 from bear_fmu.model.airflow import (air_density, design_flow_conductance, mass_flow_conductance, opening_conductances,
                                     opening_effectiveness)
-from bear_fmu.model.exterior import (ROUGHNESS, forced_at_height, polygon, sky_deficit, station_factor, tarp_forced,
-                                     wind_profile)
+from bear_fmu.model.exterior import (ROUGHNESS, doe2_film, forced_at_height, polygon, sky_deficit, station_factor,
+                                     tarp_forced, wind_profile)
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
 from bear_fmu.model.settings import AUTO, ModelSettings
 
@@ -227,36 +229,61 @@ def _outer_roughness(model: dict[str, Any], construction: str) -> float:
     raise EnvelopeExtractionError(f"construction {construction}: outside layer {layer} has no roughness")
 
 
+def _outside_algorithm(model: dict[str, Any]) -> str:
+    """The model's exterior convection algorithm, upper case (EnergyPlus's default: DOE-2)."""
+    declared = next(iter(model.get("SurfaceConvectionAlgorithm:Outside", {}).values()), {})
+    return str(declared.get("algorithm", "DOE-2")).upper()
+
+
+def _outdoor_faces(model: dict[str, Any]) -> Iterator[tuple[str, float, float, float]]:
+    """(upper-case name, roughness multiplier R_f of its construction's outer layer, perimeter m and gross area m2
+    of its (base) surface) of each outdoor surface, window and door."""
+    surfaces = {k.upper(): v for k, v in model.get("BuildingSurface:Detailed", {}).items()}
+    for name, obj in surfaces.items():
+        if obj.get("outside_boundary_condition", "").lower() == "outdoors":
+            yield (name, _outer_roughness(model, obj["construction_name"]), *polygon(_vertices(obj))[::-1])
+    for name, obj in model.get("FenestrationSurface:Detailed", {}).items():
+        base = surfaces.get(obj["building_surface_name"].upper())
+        if base is not None and base.get("outside_boundary_condition", "").lower() == "outdoors":
+            yield (name.upper(), _outer_roughness(model, obj["construction_name"]), *polygon(_vertices(base))[::-1])
+
+
 def forced_convection(model: dict[str, Any]) -> dict[str, float]:
     """TARP's forced convection per outdoor face (upper-case surface, window or door name): 2.537 R_f sqrt(P / A)
     in W/m2K per sqrt(m/s) of the wind at the face, P and A the perimeter and gross area of the (base) surface,
     R_f the roughness of the face's construction's outer layer (EnergyPlus's TARP exterior algorithm). Empty
     where the model's exterior algorithm is another (EnergyPlus's default DOE-2, say): its films stay fixed."""
-    declared = next(iter(model.get("SurfaceConvectionAlgorithm:Outside", {}).values()), {})
-    if declared.get("algorithm", "DOE-2").upper() != "TARP":
+    if _outside_algorithm(model) != "TARP":
         return {}
-    surfaces = {k.upper(): v for k, v in model.get("BuildingSurface:Detailed", {}).items()}
-    out: dict[str, float] = {}
-    for name, obj in surfaces.items():
-        if obj.get("outside_boundary_condition", "").lower() == "outdoors":
-            area, perimeter = polygon(_vertices(obj))
-            out[name] = tarp_forced(_outer_roughness(model, obj["construction_name"]), perimeter, area)
-    for name, obj in model.get("FenestrationSurface:Detailed", {}).items():
-        base = surfaces.get(obj["building_surface_name"].upper())
-        if base is not None and base.get("outside_boundary_condition", "").lower() == "outdoors":
-            area, perimeter = polygon(_vertices(base))
-            out[name.upper()] = tarp_forced(_outer_roughness(model, obj["construction_name"]), perimeter, area)
-    return out
+    return {name: tarp_forced(roughness, perimeter, area) for name, roughness, perimeter, area in _outdoor_faces(model)}
+
+
+def doe2_roughness(model: dict[str, Any]) -> dict[str, float]:
+    """Per outdoor face its roughness multiplier R_f where the model's exterior algorithm is DOE-2 (declared, or
+    EnergyPlus's default), whose films are then DOE-2's at the mean wind; empty under any other algorithm."""
+    if _outside_algorithm(model) != "DOE-2":
+        return {}
+    return {name: roughness for name, roughness, _, _ in _outdoor_faces(model)}
 
 
 def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: dict[str, float],
-                   wind_speed: float, forced: dict[str, float] | None = None) -> EnvelopeData:
+                   wind_speed: float, forced: dict[str, float] | None = None,
+                   doe2: dict[str, float] | None = None) -> EnvelopeData:
     """The envelope of a building from the text of its eplusout.eio (see the module docstring).
 
     zone_heights: centroid height of each zone (m), where its exterior films see the wind; wind_speed: the
     weather file's mean wind speed (m/s), for the films of the state matrix; forced: `forced_convection` of the
-    model, for the films that follow the hour's wind (None: films fixed at the mean).
+    model, for the films that follow the hour's wind (None: films fixed at the mean); doe2: `doe2_roughness` of
+    the model, whose faces' fixed films are DOE-2's (the others': ISO 6946's).
     """
+    doe2 = doe2 or {}
+
+    def film(name: str, wind: float, emissivity: float, tilt: float) -> float:
+        """A face's exterior film of the state matrix (m2K/W)."""
+        if name in doe2:
+            return doe2_film(doe2[name], wind, emissivity, math.cos(math.radians(tilt)))
+        return outside_film(wind, emissivity)
+
     lines = eio_text.splitlines()
     constructions = parse_constructions(lines)
     windows_by_construction = _window_constructions(lines)
@@ -290,7 +317,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             windows.append(Window(name=name, zone=zone, area=area, u_value=u, shgc=w["shgc"],
                                   transmittance=min(w["transmittance"], w["shgc"]), azimuth=azimuth, tilt=tilt,
                                   panes=_panes(w, u), sky_view=sky_view,
-                                  outside_resistance=outside_film(wind, 0.84), forced_film=forced_film))
+                                  outside_resistance=film(name, wind, 0.84, tilt), forced_film=forced_film))
             continue
         c = constructions.get(construction)
         if c is None:
@@ -303,7 +330,8 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             common["position"] = "wall"
         if boundary == "EXTERNALENVIRONMENT":
             elements.append(Element(kind="exterior", sunlit=sunlit, sky_view=sky_view,
-                                    outside_resistance=outside_film(wind, a["thermal_out"]), forced_film=forced_film,
+                                    outside_resistance=film(name, wind, a["thermal_out"], tilt),
+                                    forced_film=forced_film,
                                     **common))
         elif boundary.casefold() in _GROUND_BOUNDARIES:
             elements.append(Element(kind="ground", **common))
@@ -568,10 +596,11 @@ def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float,
     return _envelope((out / "eplusout.eio").read_text(errors="replace"), spec, wind_speed, forced)
 
 
-def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str, float] | None) -> EnvelopeData:
-    """The envelope of an eio text (`envelope_from_run`)."""
+def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str, float] | None,
+              doe2: dict[str, float] | None = None) -> EnvelopeData:
+    """The envelope of an eio text (`envelope_from_run`; doe2: `parse_envelope`'s)."""
     return parse_envelope(eio, {z.name.upper(): float(z.volume) for z in spec.zones},
-                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced)
+                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced, doe2)
 
 
 def extract(source: Source, weather: Path, ground12: list[float], *, progress: bool = True,
@@ -590,7 +619,7 @@ def extract(source: Source, weather: Path, ground12: list[float], *, progress: b
                                _schedules(ventilation), Path(tmp), cache=cache, progress=progress)
     hourly = reports.hourly
     envelope = _envelope(reports.eio, spec, float(np.mean(_site(hourly, "Site Wind Speed"))),
-                         forced_convection(model))
+                         forced_convection(model), doe2_roughness(model))
     # EnergyPlus's shading of the model's own shading surfaces: each window then a solar group of its own.
     sunlit = {w.name: hourly[SUNLIT][w.name].tolist() for w in envelope.windows if w.name in hourly.get(SUNLIT, {})}
     envelope = dataclasses.replace(envelope, windows=tuple(

@@ -21,7 +21,8 @@ SI units, temperatures in degC. Per zone i:
   gains.py;
 - exterior elements: an outside face o (massless): 0 = (T_out - T_o) A / R_se + (T_1 - T_o) A / R_0
   + alpha A E_poa - eps F_sky beta A sigma (T_out^4 - T_sky^4) (sol-air, sky long-wave; R_se = `outside_film`,
-  ISO 6946 at the surface's mean wind speed, in the state matrix; where the model declares EnergyPlus's TARP
+  ISO 6946 at the surface's mean wind speed, in the state matrix, or where the model's exterior algorithm is
+  DOE-2 (declared, or EnergyPlus's default) DOE-2's convection at that wind (`exterior.doe2_film`); where the model declares EnergyPlus's TARP
   exterior algorithm, each step moves the film to TARP's: natural convection at the face's own temperature
   difference plus Sparrow's forced 2.537 W_f R_f sqrt(P v_z / A) at the hour's wind (`windward_factor`), and
   the long-wave exchange with the air's temperature to eps sigma (T_s^2 + T_a^2)(T_s + T_a)); ground
