@@ -3,8 +3,8 @@
 Run as `python validation/run_prototypes.py` from the project root (`--jobs N` processes, default 2; `--only
 development` or `--only held-out` for one half). The 16 ASHRAE 90.1-2019 prototypes x BEAR's Very_Hot_Humid
 (Honolulu), Hot_Dry (Tucson), Cool_Humid (Buffalo) and Subarctic/Arctic (Fairbanks) x free-float (hourly) and
-ideal loads at 20/24 C (every 15 minutes, the prototypes' zone timestep), one year after the FMU's 25-day
-spin-up, the first 7 days left out of every metric, through the self-contained FMU (the c runtime, whose rows
+ideal loads at 20/24 C (every 15 minutes, the prototypes' zone timestep), one year after a spin-up as
+EnergyPlus's warm-up, the first 7 days left out of every metric, through the self-contained FMU (the c runtime, whose rows
 equal the pythonfmu runtime's: validation/results/envelope/runtimes.md). The validation harness's sweep, its
 traces, ideal controller and metrics, as `validation/run_envelope.py`; nothing fitted to EnergyPlus.
 
