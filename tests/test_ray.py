@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -50,8 +51,20 @@ def local_sweep(module_cache, matrix: Matrix, tmp_path_factory: pytest.TempPathF
 
 
 def _folder(path: Path) -> dict[str, bytes]:
-    """Every file under a folder, by relative path."""
-    return {str(f.relative_to(path)): f.read_bytes() for f in sorted(path.rglob("*")) if f.is_file()}
+    """Every file under a folder, by relative path; the summaries without the harness's own seconds per case
+    (`bear_seconds`, a wall-clock time that no two runs share)."""
+    files = {}
+    for f in sorted(path.rglob("*")):
+        if not f.is_file():
+            continue
+        data = f.read_bytes()
+        if f.name == "summary.csv":
+            data = pd.read_csv(f).drop(columns="bear_seconds").to_csv(index=False).encode()
+        elif f.name == "summary.json":
+            data = json.dumps([{k: v for k, v in row.items() if k != "bear_seconds"} for row in json.loads(data)]
+                              ).encode()
+        files[str(f.relative_to(path))] = data
+    return files
 
 
 def _trace_times() -> dict[str, float]:
