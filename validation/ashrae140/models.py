@@ -2,9 +2,10 @@
 
 `python validation/ashrae140/models.py` writes validation/ashrae140/models/CASE.epJSON for every case of CASES.
 Base case 600: one zone 8 m (east-west) x 6 m (north-south) x 2.7 m, two south windows 3 m x 2 m (0.2 m above
-the floor, 0.5 m from the side walls), light constructions, a floor on 10 degC ground through 1 m of insulation,
-200 W of continuous internal gains (60 % radiant, all sensible), 0.5 air changes per hour of infiltration, an
-ideal all-convective system heating below 20 degC and cooling above 27 degC. The 900 series has heavy walls and
+the floor, 0.5 m from the side walls), light constructions, a raised floor over the outdoor air (no sun, no
+wind) through 1 m of insulation, ASHRAE 140-2020's double pane (two 3.048 mm clear panes, 12 mm of air), 200 W
+of continuous internal gains (60 % radiant, all sensible), 0.5 air changes per hour of infiltration, an ideal
+all-convective system heating below 20 degC and cooling above 27 degC. The 900 series has heavy walls and
 floor; 610/910 a 1 m overhang, 620/920 east and west windows, 630/930 those with overhangs and fins, 640/940 a
 night heating setback to 10 degC (23:00-07:00), 650/950 cooling only from 07:00 to 18:00 and a 1703.16 m3/h
 ventilation fan from 18:00 to 07:00, FF the free-floating versions, 960 a sunspace in front of a light zone.
@@ -98,6 +99,8 @@ def _base() -> dict[str, Any]:
         "Site:GroundReflectance": {"GROUND REFLECTANCE": {
             f"{m}_ground_reflectance": 0.2 for m in ("january", "february", "march", "april", "may", "june", "july",
                                                      "august", "september", "october", "november", "december")}},
+        # No surface touches the ground (the 2020 edition's floor is raised); the earlier editions' 10 degC ground
+        # stays as the model's ground object, which the project's tests read as a user model's would be.
         "Site:GroundTemperature:BuildingSurface": {"GROUND 10 C": {
             f"{m}_ground_temperature": 10.0 for m in ("january", "february", "march", "april", "may", "june", "july",
                                                       "august", "september", "october", "november", "december")}},
@@ -110,18 +113,20 @@ def _base() -> dict[str, Any]:
                      for name, (r, t, k, rho, c) in MATERIALS.items()},
         "Material:NoMass": {name: {"roughness": "Rough", "thermal_resistance": r, "thermal_absorptance": 0.9,
                                    "solar_absorptance": 0.6, "visible_absorptance": 0.6} for name, r in NO_MASS.items()},
-        # The standard's double pane: 3.175 mm clear glass, 13 mm air gap (U about 3 W/m2K, SHGC about 0.77).
+        # ASHRAE 140-2020's double pane: two 3.048 mm clear panes (per pane: solar transmittance 0.834 and
+        # reflectance 0.075 at normal incidence, k = 1.0 W/mK, infrared emittance 0.84), 12 mm of air between;
+        # SHGC 0.769. The standard gives no visible properties: they are the solar ones (no daylighting here).
         "WindowMaterial:Glazing": {"GLASS": {
-            "optical_data_type": "SpectralAverage", "thickness": 0.003175,
-            "solar_transmittance_at_normal_incidence": 0.86156,
-            "front_side_solar_reflectance_at_normal_incidence": 0.07846,
-            "back_side_solar_reflectance_at_normal_incidence": 0.07846,
-            "visible_transmittance_at_normal_incidence": 0.91325,
-            "front_side_visible_reflectance_at_normal_incidence": 0.082,
-            "back_side_visible_reflectance_at_normal_incidence": 0.082,
+            "optical_data_type": "SpectralAverage", "thickness": 0.003048,
+            "solar_transmittance_at_normal_incidence": 0.834,
+            "front_side_solar_reflectance_at_normal_incidence": 0.075,
+            "back_side_solar_reflectance_at_normal_incidence": 0.075,
+            "visible_transmittance_at_normal_incidence": 0.834,
+            "front_side_visible_reflectance_at_normal_incidence": 0.075,
+            "back_side_visible_reflectance_at_normal_incidence": 0.075,
             "infrared_transmittance_at_normal_incidence": 0.0, "front_side_infrared_hemispherical_emissivity": 0.84,
-            "back_side_infrared_hemispherical_emissivity": 0.84, "conductivity": 1.06}},
-        "WindowMaterial:Gas": {"AIR GAP": {"gas_type": "Air", "thickness": 0.013}},
+            "back_side_infrared_hemispherical_emissivity": 0.84, "conductivity": 1.0}},
+        "WindowMaterial:Gas": {"AIR GAP": {"gas_type": "Air", "thickness": 0.012}},
         "Construction": {name: {"outside_layer": layers[0],
                                 **{f"layer_{i}": layer for i, layer in enumerate(layers[1:], start=2)}}
                          for name, layers in CONSTRUCTIONS.items()},
@@ -168,7 +173,7 @@ def _zone(model: dict[str, Any], name: str, y0: float, y1: float, heavy: bool, w
                                 "vertices": _horizontal(0.0, y0, W, y1, H, up=True)}
     surfaces[f"{name} FLOOR"] = {"surface_type": "Floor", "zone_name": name,
                                  "construction_name": "HEAVY FLOOR" if heavy else "LIGHT FLOOR",
-                                 "outside_boundary_condition": "Ground", "sun_exposure": "NoSun",
+                                 "outside_boundary_condition": "Outdoors", "sun_exposure": "NoSun",
                                  "wind_exposure": "NoWind", "view_factor_to_ground": "Autocalculate",
                                  "vertices": _horizontal(0.0, y0, W, y1, 0.0, up=False)}
 
