@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 from bear_fmu.cache import atomic_write_text
 from bear_fmu.energyplus.protocols import Period
 from bear_fmu.validation.cases import ENERGYPLUS_WARMUP
-from bear_fmu.validation.sweep import Matrix, run_matrix
+from bear_fmu.validation.sweep import Matrix, run_matrix, write_summary
 from bear_fmu.weather import WEATHER_DIR_ENV
 from fmu_build.builder import DEFAULT_RUNTIME, RUNTIMES
 
@@ -143,14 +143,20 @@ def targets_markdown(table: pd.DataFrame, command: str) -> str:
 
 
 def run_targets(matrix: Matrix, out: Path, jobs: int, command: str, judge: Callable[[dict], str],
-                markdown: Callable[[pd.DataFrame, str], str]) -> int:
+                markdown: Callable[[pd.DataFrame, str], str],
+                combine: Callable[[pd.DataFrame], pd.DataFrame] | None = None) -> int:
     """Run a matrix through the harness (BEAR's weather files from the shared folder beside the project, where it
     is), judge each row that ran (`judge`: its targets' verdict), write the summary and targets.md (`markdown`);
-    the exit code: 1 if a case failed."""
+    the exit code: 1 if a case failed. combine: the table to write from the matrix's rows (earlier rows beside
+    them, say), the summary rewritten with it."""
     shared_weather = ROOT.parent / "shared" / "weather"
     if shared_weather.is_dir():
         os.environ.setdefault(WEATHER_DIR_ENV, str(shared_weather))
-    table = with_errors(run_matrix(matrix, out, jobs=jobs, reports=False, command=command))
+    table = run_matrix(matrix, out, jobs=jobs, reports=False, command=command)
+    if combine is not None:
+        table = combine(table)
+        write_summary(table, out, matrix, command)
+    table = with_errors(table)
     table["targets"] = [judge(r) if not isinstance(r["error"], str) else "" for r in table.to_dict("records")]
     atomic_write_text(out / "targets.md", markdown(table, command))
     failed = int(table["error"].notna().sum())

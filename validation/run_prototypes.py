@@ -1,7 +1,8 @@
 """All 16 prototypes under the "envelope" physics against EnergyPlus, a held-out half apart: validation/results/prototypes/.
 
 Run as `python validation/run_prototypes.py` from the project root (`--jobs N` processes, default 2; `--only
-development` or `--only held-out` for one half). The 16 ASHRAE 90.1-2019 prototypes x BEAR's Very_Hot_Humid
+development` or `--only held-out` for one half; `--buildings A,B --merge` runs those and keeps the other
+buildings' rows of the summary already in `--out`). The 16 ASHRAE 90.1-2019 prototypes x BEAR's Very_Hot_Humid
 (Honolulu), Hot_Dry (Tucson), Cool_Humid (Buffalo) and Subarctic/Arctic (Fairbanks) x free-float (hourly) and
 ideal loads at 20/24 C (every 15 minutes, the prototypes' zone timestep), one year after a spin-up as
 EnergyPlus's warm-up, the first 7 days left out of every metric, through the self-contained FMU (the c runtime, whose rows
@@ -19,6 +20,7 @@ and the whole counted apart).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -149,11 +151,41 @@ def main(argv: list[str] | None = None) -> int:
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--only", choices=tuple(HALVES), help="one half of the buildings only")
     which.add_argument("--buildings", type=_buildings, help="these prototypes only (comma-separated)")
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the other buildings' rows of the summary already in --out (theirs replaced)")
     args = parser.parse_args(argv)
     buildings = HALVES[args.only] if args.only else args.buildings or DEVELOPMENT + HELD_OUT
-    command = ("python validation/run_prototypes.py" + (f" --only {args.only}" if args.only else "")
-               + (f" --buildings {','.join(args.buildings)}" if args.buildings else ""))
-    return run_targets(matrix(buildings), args.out, args.jobs, command, verdict, targets_markdown)
+    earlier = None
+    if args.merge:
+        try:
+            earlier = pd.DataFrame(json.loads((args.out / "summary.json").read_text()))
+        except (OSError, ValueError) as error:
+            parser.error(f"--merge needs the summary.json of an earlier run in {args.out}: {error}")
+        earlier = earlier[~earlier["building"].isin(buildings)]
+    covered = set(buildings) | (set(earlier["building"]) if earlier is not None else set())
+    combine = None if earlier is None else lambda table: merged(earlier, table)
+    return run_targets(matrix(buildings), args.out, args.jobs, command_for(covered), verdict, targets_markdown,
+                       combine)
+
+
+def command_for(buildings: set[str]) -> str:
+    """The command that runs these buildings' matrix: all 16, one half, or a list in the matrix's order."""
+    every = DEVELOPMENT + HELD_OUT
+    if buildings == set(every):
+        return "python validation/run_prototypes.py"
+    half = next((name for name, members in HALVES.items() if buildings == set(members)), None)
+    if half:
+        return f"python validation/run_prototypes.py --only {half}"
+    return f"python validation/run_prototypes.py --buildings {','.join(b for b in every if b in buildings)}"
+
+
+def merged(earlier: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
+    """Earlier rows of other buildings and a run's rows, in the matrix's order (buildings, climates, protocols)."""
+    rows = pd.concat([earlier.reindex(columns=table.columns), table], ignore_index=True)
+    rank = {name: k for k, name in enumerate(DEVELOPMENT + HELD_OUT)}
+    key = pd.DataFrame({"b": rows["building"].map(rank), "c": rows["climate"].map(CLIMATES.index),
+                        "p": rows["protocol"].map(PROTOCOLS.index)})
+    return rows.loc[key.sort_values(["b", "c", "p"], kind="stable").index].reset_index(drop=True)
 
 
 if __name__ == "__main__":
