@@ -152,6 +152,21 @@ def test_own_epjson_in_the_environment(denver: Path) -> None:
     np.testing.assert_allclose(observations[0], observations[1], rtol=1e-9, atol=1e-9)
 
 
+def test_a_face_without_wind_has_still_air(denver: Path) -> None:
+    """The raised floor is NoWind: its exterior film is the one at zero wind and TARP's forced part is zero;
+    the walls, WindExposed, have forced convection and a stronger film."""
+    from bear_fmu.energyplus.envelope import load_envelope_building
+    from bear_fmu.model.envelope import EnvelopeData, outside_film
+
+    spec = load_envelope_building(str(FREE_FLOAT), str(denver), progress=False)
+    elements = EnvelopeData.from_dict(spec.extra["envelope"]).elements
+    floor = next(e for e in elements if e.name == "ZONE FLOOR")
+    assert floor.kind == "exterior" and floor.forced_film == 0.0
+    assert floor.outside_resistance == pytest.approx(outside_film(0.0, floor.emissivity_out))
+    walls = [e for e in elements if e.kind == "exterior" and e.position == "wall"]
+    assert walls and all(w.forced_film > 0.0 and w.outside_resistance < floor.outside_resistance for w in walls)
+
+
 def test_overhang_shades_the_windows(denver: Path) -> None:
     """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam; annual heating within 10 %,
     and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within 10 % of EnergyPlus's."""

@@ -8,7 +8,8 @@ removed by `bear_fmu.energyplus.protocols`, or under ideal loads where EnergyPlu
   layers (thickness, conductivity, density, specific heat, resistance) and face absorptances, including
   the F-factor constructions EnergyPlus generates; every window construction's SHGC and normal-incidence
   solar transmittance; the ground reflectance, the people's radiant fraction and the wind profiles of the
-  weather station and the site (for the exterior films, at the run's mean wind speed);
+  weather station and the site (for the exterior films, at the run's mean wind speed; still air on a face
+  the model declares NoWind);
 - from the zone-timestep outputs (eplusout.csv), averaged per hour: per zone the convective, long-wave
   radiant and visible heat of lights and equipment (zone totals minus the people's), occupant count and
   activity, infiltration mass flow; for the site, the long-wave sky deficit sigma (T_out^4 - T_sky^4);
@@ -304,7 +305,9 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
         sky_view = float(s["ViewFactorToSky"])
         if area <= 0:
             continue
-        profile = wind_profile(factor, exponent, boundary_layer, zone_heights[zone])  # v_z / v_met
+        # v_z / v_met; a NoWind face (a raised floor, a roof under a deck) sees none: EnergyPlus gives it still air.
+        profile = (wind_profile(factor, exponent, boundary_layer, zone_heights[zone])
+                   if s["WindExposure"].casefold() == "windexposed" else 0.0)
         wind = wind_speed * profile
         forced_film = None if forced is None or name not in forced else forced_at_height(forced[name], profile)
         if cls in _WINDOW_CLASSES:
