@@ -43,6 +43,19 @@ def test_committed_models_are_the_generator_s(tmp_path: Path) -> None:
         assert json.loads(path.read_text()) == json.loads((ASHRAE / "models" / path.name).read_text()), path.name
 
 
+def test_every_case_has_the_standard_s_ranges() -> None:
+    """A free-floating case has ranges for its three temperatures; a conditioned one for each annual load it has
+    a system for (650's and 950's heating, below -100 degC, none); every range ordered low < high."""
+    import run  # validation/ashrae140/run.py
+
+    for case in models.CASES:
+        band = models.setpoints(case)
+        expected = set(run.FREE_FLOAT) if band is None else (
+            {"cooling_MWh"} | ({"heating_MWh"} if max(band[0]) > -100.0 else set()))
+        assert set(run.RANGES[case]) == expected, case
+        assert all(low < high for low, high in run.RANGES[case].values()), case
+
+
 def test_model_ground_is_used_unless_overridden(tmp_path: Path, denver: Path) -> None:
     """The model's own Site:GroundTemperature:BuildingSurface (10 degC), 'weather' or 12 values override it."""
     assert resolve_ground(str(FREE_FLOAT), denver) == (

@@ -45,13 +45,30 @@ PROBE_W = 1000.0  # W: the probe heat that measures a step's response to heat
 HEATING, COOLING = "Zone Ideal Loads Zone Sensible Heating Energy", "Zone Ideal Loads Zone Sensible Cooling Energy"
 TEMPERATURE = "Zone Mean Air Temperature"
 RESULTS = HERE / "results.md"
-# ASHRAE 140-2020 acceptance ranges (as the issue quotes them): metric -> (low, high).
+# ASHRAE 140-2020's ranges: metric -> (low, high). Annual heating and cooling: the standard's acceptance criteria
+# (its Addendum b, Tables A3-1 to A3-4, as the Modelica Buildings library's BESTEST validation quotes them; 650's
+# and 950's heating, nil by construction, left out). Free-floating temperatures: the reference programs' range
+# (the issue quotes 600FF's and 900FF's; 650FF's and 950FF's as the same library gives them).
 RANGES = {
     "600": {"heating_MWh": (3.75, 4.98), "cooling_MWh": (5.00, 6.83)},
+    "610": {"heating_MWh": (3.61, 5.27), "cooling_MWh": (2.74, 6.03)},
+    "620": {"heating_MWh": (3.67, 5.38), "cooling_MWh": (2.76, 5.19)},
+    "630": {"heating_MWh": (3.69, 6.12), "cooling_MWh": (1.08, 4.42)},
+    "640": {"heating_MWh": (1.58, 3.76), "cooling_MWh": (4.44, 6.86)},
+    "650": {"cooling_MWh": (3.46, 5.88)},
     "900": {"heating_MWh": (1.04, 2.28), "cooling_MWh": (2.35, 2.60)},
+    "910": {"heating_MWh": (1.56, 2.30), "cooling_MWh": (0.86, 2.00)},
+    "920": {"heating_MWh": (2.55, 4.20), "cooling_MWh": (2.43, 3.08)},
+    "930": {"heating_MWh": (2.75, 5.35), "cooling_MWh": (1.24, 2.64)},
+    "940": {"heating_MWh": (0.22, 1.91), "cooling_MWh": (2.24, 3.14)},
+    "950": {"cooling_MWh": (0.43, 1.52)},
+    "960": {"heating_MWh": (2.00, 3.40), "cooling_MWh": (0.62, 1.81)},
     "600FF": {"T_max": (62.4, 68.4), "T_min": (-13.8, -9.9), "T_mean": (24.3, 26.1)},
+    "650FF": {"T_max": (61.1, 66.8), "T_min": (-17.8, -16.7), "T_mean": (17.6, 18.9)},
     "900FF": {"T_max": (43.3, 46.0), "T_min": (0.6, 2.2), "T_mean": (24.5, 25.7)},
+    "950FF": {"T_max": (36.1, 37.1), "T_min": (-13.4, -12.5), "T_mean": (14.4, 15.0)},
 }
+BASIC = ("600", "900", "600FF", "900FF")  # the issue's ten ranged metrics
 LOADS = ("heating_MWh", "cooling_MWh", "peak_heating_kW", "peak_cooling_kW")
 FREE_FLOAT = ("T_max", "T_min", "T_mean")
 # Combined film coefficients of the standard (W/m2K), for the U-values the paper and classic physics need.
@@ -208,7 +225,7 @@ def metrics(T: list[float], heating_W: list[float] | None, cooling_W: list[float
 
 
 def case_rows(case: str, physics: tuple[str, ...], runtime: str, cache: bool = True) -> list[dict[str, Any]]:
-    """One row per metric of a case: EnergyPlus's value, each physics' value, the range where the issue gives it."""
+    """One row per metric of a case: EnergyPlus's value, each physics' value, the standard's range where there is one (RANGES)."""
     eplus = energyplus_results(case, cache)
     reference = metrics(eplus["T"], eplus.get("heating_W"), eplus.get("cooling_W"))
     ours = {}
@@ -235,7 +252,9 @@ def markdown(rows: list[dict[str, Any]], physics: tuple[str, ...], command: str)
     lines = ["# ASHRAE Standard 140 envelope cases: the FMU against EnergyPlus 25.2 and the standard's ranges", "",
              f"Reproduce: `{command}` (EnergyPlus's years cached; see README.md). Weather: 725650TYCST.epw "
              "(Denver). Energy in MWh, peaks in kW (hourly), temperatures in degC; 'vs E+': the difference, in % of "
-             "EnergyPlus's for energy and peaks, in K for temperatures; 'in'/'out': against the range where given.",
+             "EnergyPlus's for energy and peaks, in K for temperatures; 'in'/'out': against the range where given "
+             "(annual loads: ASHRAE 140-2020's acceptance criteria; free-floating temperatures: its reference "
+             "programs' range).",
              "", head, "|" + "---|" * (4 + 2 * len(physics))]
     for r in rows:
         temperature = r["metric"].startswith("T_")
@@ -250,16 +269,20 @@ def markdown(rows: list[dict[str, Any]], physics: tuple[str, ...], command: str)
             cells += [f"{v:.2f} {_verdict(v, r['range'])}".strip(), diff]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Verdicts", ""]
+    ranged = [r for r in rows if r["range"] is not None]
+    basic = [r for r in ranged if r["case"] in BASIC]
+
+    def inside(source: str) -> str:
+        count = [sum(1 for r in of if _verdict(r[source], r["range"]) == "in") for of in (basic, ranged)]
+        return (f"{count[0]} of the {len(basic)} ranged metrics of {', '.join(BASIC)} (the issue's) inside the "
+                f"standard's range, {count[1]} of all {len(ranged)}")
+
     for p in physics:
-        ranged = [r for r in rows if r["range"] is not None]
-        inside = sum(1 for r in ranged if _verdict(r[p], r["range"]) == "in")
         energy = [r for r in rows if r["metric"] in ("heating_MWh", "cooling_MWh") and r["energyplus"] > 0.05]
         within = sum(1 for r in energy if abs(r[p] / r["energyplus"] - 1) <= 0.10)
-        lines.append(f"- {p}: {inside} of {len(ranged)} ranged metrics inside the standard's range; annual loads "
-                     f"within 10 % of EnergyPlus's: {within} of {len(energy)} (loads above 0.05 MWh)")
-    ranged = [r for r in rows if r["range"] is not None]
-    inside = sum(1 for r in ranged if _verdict(r["energyplus"], r["range"]) == "in")
-    lines.append(f"- EnergyPlus itself: {inside} of {len(ranged)} ranged metrics inside")
+        lines.append(f"- {p}: {inside(p)}; annual loads within 10 % of EnergyPlus's: {within} of {len(energy)} "
+                     "(loads above 0.05 MWh)")
+    lines.append(f"- EnergyPlus itself: {inside('energyplus')}")
     return "\n".join(lines) + "\n"
 
 
