@@ -148,14 +148,14 @@ def run_targets(matrix: Matrix, out: Path, jobs: int, command: str, judge: Calla
     """Run a matrix through the harness (BEAR's weather files from the shared folder beside the project, where it
     is), judge each row that ran (`judge`: its targets' verdict), write the summary and targets.md (`markdown`);
     the exit code: 1 if a case failed. combine: the table to write from the matrix's rows (earlier rows beside
-    them, say), the summary rewritten with it."""
+    them, say); the summary is written once, after it, so that a stopped run leaves the earlier one whole."""
     shared_weather = ROOT.parent / "shared" / "weather"
     if shared_weather.is_dir():
         os.environ.setdefault(WEATHER_DIR_ENV, str(shared_weather))
-    table = run_matrix(matrix, out, jobs=jobs, reports=False, command=command)
+    table = run_matrix(matrix, out, jobs=jobs, reports=False, command=command, summary=False)
     if combine is not None:
         table = combine(table)
-        write_summary(table, out, matrix, command)
+    write_summary(table, out, matrix, command)
     table = with_errors(table)
     table["targets"] = [judge(r) if not isinstance(r["error"], str) else "" for r in table.to_dict("records")]
     atomic_write_text(out / "targets.md", markdown(table, command))

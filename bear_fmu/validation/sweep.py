@@ -183,10 +183,10 @@ def _local_outcomes(cases: list[Case], jobs: int, reports: bool, figures: bool, 
 
 
 def run_matrix(matrix: Matrix, out: str | Path, *, jobs: int = 2, reports: bool = True, figures: bool = True,
-               cache: bool = True, command: str = "", engine: str = "local", address: str | None = None
-               ) -> pd.DataFrame:
-    """Run every case, write summary.csv/.json/.md in `out` (and case reports under out/cases/ if `reports`);
-    returns the summary table, cases in matrix order. `command`: how to rerun it.
+               cache: bool = True, command: str = "", engine: str = "local", address: str | None = None,
+               summary: bool = True) -> pd.DataFrame:
+    """Run every case, write summary.csv/.json/.md in `out` unless not `summary` (and case reports under
+    out/cases/ if `reports`); returns the summary table, cases in matrix order. `command`: how to rerun it.
 
     engine "local": `jobs` processes of this machine; "ray": each case a Ray task (`ray_sweep`) on the cluster
     at `address` (None: a local one of `jobs` CPUs, or the one this process has already joined).
@@ -209,7 +209,8 @@ def run_matrix(matrix: Matrix, out: str | Path, *, jobs: int = 2, reports: bool 
         for name, data in outcome.files.items():
             atomic_write_bytes(out / "cases" / cases[k].label / name, data)
     table = pd.DataFrame([row for rows in results for row in rows], columns=list(SUMMARY_COLUMNS))
-    write_summary(table, out, matrix, command)
+    if summary:
+        write_summary(table, out, matrix, command)
     return table
 
 
