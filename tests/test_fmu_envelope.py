@@ -93,7 +93,7 @@ def _inputs(model: BuildingModel, times: np.ndarray, seed: int, weather: bool) -
 def _native(model: BuildingModel, inputs: pd.DataFrame, series: WeatherSeries | None, gains: bool = True,
             people: bool = True) -> np.ndarray:
     """Zone temperatures at every input time of the native model stepped as the FMU steps (node_heat + stepper):
-    inputs held over [t, t+h), or the weather file (series) ramping from t to t+h."""
+    inputs held over [t, t+h), or the weather file (series) and the heat of the state ramping from t to t+h."""
     m = model.n_zones
     stepper = NodeHeatStep(model, H)
     x = np.full(model.n_states, T_START)
@@ -102,21 +102,16 @@ def _native(model: BuildingModel, inputs: pd.DataFrame, series: WeatherSeries | 
         (len(inputs), m)) for name in ("occupants", "Q_hvac", "Q_other")}
     activity = inputs["activity"].to_numpy() if "activity" in inputs else np.full(len(inputs), 120.0)
     for k, t in enumerate(inputs.index.to_numpy()[:-1]):
+        q_air = columns["Q_hvac"][k] + columns["Q_other"][k]
+        occupants = columns["occupants"][k]
         if series is None:
             row = inputs.iloc[k]
             t_out, t_ground, ghi, dni, dhi = (row[c] for c in ("T_out", "T_ground", "ghi", "dni", "dhi"))
+            q = model.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=q_air, internal_gains=gains,
+                                people=people)
+            x = stepper.step(x, t_out, t_ground, ghi, q=q, activity=activity[k], occupants=occupants)
         else:
-            w = series.at(t)
-            t_out, t_ground, ghi, dni, dhi = w.dry_bulb, w.ground, w.ghi, w.dni, w.dhi
-        q_air = columns["Q_hvac"][k] + columns["Q_other"][k]
-        q = model.node_heat(t, x, t_out, t_ground, ghi, dni, dhi, q_air=q_air, internal_gains=gains, people=people)
-        end = None
-        if series is not None:
-            w1 = series.at(t + H)
-            end = (w1.dry_bulb, w1.ghi, model.node_heat(t, x, w1.dry_bulb, t_ground, w1.ghi, w1.dni, w1.dhi, q_air=q_air,
-                                                        internal_gains=gains, people=people, later=H))
-        x = stepper.step(x, t_out, t_ground, ghi, q=q, activity=activity[k], occupants=columns["occupants"][k],
-                         end=end)
+            x = stepper.ramped(t, x, series.at(t), series.at(t + H), q_air, activity[k], occupants, gains, people)
         rows.append(x[:m].copy())
     return np.array(rows)
 
@@ -235,11 +230,8 @@ def test_mass_nodes_start_between_the_zones_and_step_as_the_native_model(fmus, m
     assert len(np.unique(np.round(x0[m:], 6))) > m  # interzone elements lie between their zones
     stepper, series, x = NodeHeatStep(model, H), WeatherSeries(*weather), x0
     for k in range(48):
-        w, w1 = series.at(k * H), series.at((k + 1) * H)  # the embedded weather ramps over the step
-        q = model.node_heat(k * H, x, w.dry_bulb, w.ground, w.ghi, w.dni, w.dhi)
-        q1 = model.node_heat(k * H, x, w1.dry_bulb, w.ground, w1.ghi, w1.dni, w1.dhi, later=H)
-        x = stepper.step(x, w.dry_bulb, w.ground, w.ghi, q=q, activity=120.0, occupants=np.zeros(m),
-                         end=(w1.dry_bulb, w1.ghi, q1))
+        # the embedded weather ramps over the step
+        x = stepper.ramped(k * H, x, series.at(k * H), series.at((k + 1) * H), occupants=np.zeros(m))
         np.testing.assert_allclose(temps[k], x[:m], rtol=0, atol=1e-9)
 
 

@@ -44,22 +44,14 @@ def test_the_hourly_and_minutely_runs_agree(physics, runtime):
     assert busy.all() and difference <= BOUND_K
 
 
-@pytest.mark.skipif(c_library() is None, reason="no C compiler")
-def test_the_envelope_at_900_s_agrees_with_60_s():
-    """Under the envelope physics (its films, airflows and occupants held at each step's start state) 900 s and
-    60 s agree within the bound in every occupied zone."""
-    difference, busy = _difference("envelope", "c", (900.0, 60.0))
+@pytest.mark.parametrize("runtime", RUNTIMES)
+def test_the_envelope_hourly_and_minutely_runs_agree(runtime):
+    """Under the envelope physics (its films, long-wave, airflows and occupants ramped over each step between the
+    start state's and the predicted end state's) 3600 s and 60 s agree within the bound in every occupied zone;
+    holding them at the start state gave 0.25 K."""
+    difference, busy = _difference("envelope", runtime)
     assert 0 < busy.sum() < len(busy)  # the attic holds nobody
     assert difference <= BOUND_K
-
-
-@pytest.mark.skipif(c_library() is None, reason="no C compiler")
-@pytest.mark.xfail(strict=True, reason="the envelope's state-dependent heat (films, airflows) is held over the "
-                   "step at its start state: at 3600 s that is 0.25 K from 60 s in OfficeSmall's occupied zones "
-                   "(validation/results/step_size.md)")
-def test_the_envelope_hourly_and_minutely_runs_agree():
-    """The bound at 3600 s against 60 s under the envelope physics: not met yet (see the reason)."""
-    assert _difference("envelope", "c")[0] <= BOUND_K
 
 
 @pytest.mark.parametrize("runtime", RUNTIMES)

@@ -6,9 +6,12 @@ exact discretisation of the continuous model over the step, with the map of the 
 nodes folded in (`transition`). The native env, the vector env, both FMU runtimes, `simulate`, the
 validation harness and MPC call `Step.step`; the C step (`bear_fmu/native`) computes the same z and product.
 
-Under a first-order hold of the weather (`step(..., end=...)`, the FMU's embedded weather) the step adds
-G (z1 - z0): z1 the vector of the step's end (its weather, its sun; t's hour's schedules, the same state) and G
-the ramp's transition (`discretize.ramp`), with no state columns.
+Under a first-order hold (`step(..., end=...)`, the FMU's embedded weather) the step adds G (z1 - z0): z1 the
+vector of the step's end (its weather, its sun; t's hour's schedules) and G the ramp's transition
+(`discretize.ramp`), with no state columns. What z holds of the state (films, long-wave, airflows, the
+occupants' polynomial) ramps too, between the start state's and the end state's, the end state predicted by the
+step with z1 at the start state (Heun's predictor-corrector): second order in the step where holding them at the
+start state is first order (0.88 K at 3600 s against 10 s in OfficeMedium's week, validation/results/step_size.md).
 """
 
 from __future__ import annotations
@@ -127,17 +130,22 @@ class Step:
              out: np.ndarray | None = None, end: tuple[float, float, float, float] | None = None) -> np.ndarray:
         """The state (degC) after dt from state x at t (see the class); `out` may be x itself. end: (T_out, ghi,
         dni, dhi) at t + dt, one building: the weather ramps linearly to it over the step (first-order hold;
-        the step must lie within t's hour, whose schedules and ground temperature it holds)."""
+        the step must lie within t's hour, whose schedules and ground temperature it holds), z's heat of the state
+        to its value at the predicted end state (see the module)."""
         z = self.vector(t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains, people)
         if end is None:
             return self._product(z, out)
         if z.ndim != 1:
             raise ValueError("a first-order hold (end=...) steps one building, not a batch")
         t_out1, ghi1, dni1, dhi1 = end
-        z1 = self.vector(t, x, t_out1, t_ground, ghi1, dni1, dhi1, q_air, activity, occupants, internal_gains,
-                         people, later=self.dt, slot=1)
-        z1[self.n:] -= z[self.n:]
-        return self._ramp_product(z, z1[self.n:], out)
+        held = self._product(z, None)
+        predicted = x
+        for _ in range(2):  # the predictor, at the start state, then the corrector, at the predicted end state
+            z1 = self.vector(t, predicted, t_out1, t_ground, ghi1, dni1, dhi1, q_air, activity, occupants,
+                             internal_gains, people, later=self.dt, slot=1)
+            z1[self.n:] -= z[self.n:]
+            predicted = held + self._ramp(z1[self.n:])
+        return _into(predicted, out)
 
     def _product(self, z: np.ndarray, out: np.ndarray | None) -> np.ndarray:
         """F z for one vector (size,) or a batch (N, size)."""
@@ -147,11 +155,11 @@ class Step:
             self._FT = np.ascontiguousarray(self.F.T)
         return z @ self._FT if out is None else np.matmul(z, self._FT, out=out)
 
-    def _ramp_product(self, z: np.ndarray, dz: np.ndarray, out: np.ndarray | None) -> np.ndarray:
-        """F z + G dz, dz the change of z's entries after the state over the step."""
+    def _ramp(self, dz: np.ndarray) -> np.ndarray:
+        """G dz, dz the change of z's entries after the state over the step."""
         if self._G is None:
             raise ValueError(f"this step of {self.dt} s holds no first-order hold: make it with ramp=True")
-        return _into(self.F @ z + self._G @ dz, out)
+        return self._G @ dz
 
     def response(self, t, x: np.ndarray, t_out, t_ground, ghi, dni=0.0, dhi=0.0, q_air: np.ndarray | None = None,
                  activity=120.0, occupants: np.ndarray | None = None, internal_gains: bool = True,
@@ -205,17 +213,12 @@ class ModalStep(Step):
         """F of this step (formed on demand: the step itself does not need it)."""
         return np.hstack([(self._V * self._e) @ self._V_inv, (self._V * self._p) @ self._W])
 
-    def _modal(self, z: np.ndarray, dz: np.ndarray | None) -> np.ndarray:
-        y = self._e * (z[..., :self.n] @ self._V_inv.T) + self._p * (z[..., self.n:] @ self._W.T)
-        if dz is not None:
-            y += self._r * (dz @ self._W.T)
-        return y @ self._V.T
-
     def _product(self, z: np.ndarray, out: np.ndarray | None) -> np.ndarray:
-        return _into(self._modal(z, None), out)
+        y = self._e * (z[..., :self.n] @ self._V_inv.T) + self._p * (z[..., self.n:] @ self._W.T)
+        return _into(y @ self._V.T, out)
 
-    def _ramp_product(self, z: np.ndarray, dz: np.ndarray, out: np.ndarray | None) -> np.ndarray:
-        return _into(self._modal(z, dz), out)
+    def _ramp(self, dz: np.ndarray) -> np.ndarray:
+        return (self._r * (self._W @ dz)) @ self._V.T
 
 
 def _into(value: np.ndarray, out: np.ndarray | None) -> np.ndarray:

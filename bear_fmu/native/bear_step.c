@@ -86,7 +86,7 @@ struct bear_model {
     double *held_FT, *Vinv_T, *Q_T, *V_T;
     /* workspace */
     double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
-    double *z_end, *zc_end; /* a first-order hold's end */
+    double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state */
     cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE], ramp_cache[PADE_CACHE];
     unsigned long clock;
 };
@@ -391,6 +391,8 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         md->z = alloc((size_t)md->size, &bad);
         md->z_end = alloc((size_t)md->size, &bad);
         md->zc_end = alloc((size_t)md->wide, &bad);
+        md->x_held = alloc((size_t)md->n, &bad);
+        md->x_end = alloc((size_t)md->n, &bad);
         md->zc = alloc((size_t)BLOCK * md->wide, &bad);
         md->zone_a = alloc((size_t)md->m, &bad);
         md->zone_b = alloc((size_t)md->m, &bad);
@@ -429,6 +431,8 @@ void bear_close(bear_model *md)
     free(md->z);
     free(md->z_end);
     free(md->zc_end);
+    free(md->x_held);
+    free(md->x_end);
     free(md->zc);
     free(md->zone_a);
     free(md->zone_b);
@@ -1210,18 +1214,28 @@ int bear_step_ramp(bear_model *md, double dt, double t, const double *x, double 
     if (check_dt(md, dt))
         return 1;
     if (vector(md, md->z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains,
-               people, 0.0)
-        || vector(md, md->z_end, t, x, end[0], t_ground, end[1], end[2], end[3], q_air, activity, occupants,
-                  internal_gains, people, dt))
+               people, 0.0))
         return 1;
     compact(md, md->z, md->zc);
-    compact(md, md->z_end, md->zc_end);
-    for (int j = 0; j < cols; j++)
-        md->zc_end[n + j] -= md->zc[n + j];
-    /* x is read into the vectors above, so x_next may be x */
-    if (apply(md, dt, md->zc, 1, x_next))
+    if (apply(md, dt, md->zc, 1, md->x_held))
         return 1;
-    return add_ramp(md, dt, md->zc_end + n, x_next);
+    /* the predictor, with the end vector at the start state, then the corrector, at the predicted end state
+     * (step.Step.step); x is read into the vectors, so x_next may be x */
+    const double *at = x;
+    for (int pass = 0; pass < 2; pass++) {
+        if (vector(md, md->z_end, t, at, end[0], t_ground, end[1], end[2], end[3], q_air, activity, occupants,
+                   internal_gains, people, dt))
+            return 1;
+        compact(md, md->z_end, md->zc_end);
+        for (int j = 0; j < cols; j++)
+            md->zc_end[n + j] -= md->zc[n + j];
+        memcpy(md->x_end, md->x_held, (size_t)n * sizeof(double));
+        if (add_ramp(md, dt, md->zc_end + n, md->x_end))
+            return 1;
+        at = md->x_end;
+    }
+    memcpy(x_next, md->x_end, (size_t)n * sizeof(double));
+    return 0;
 }
 
 int bear_vector(bear_model *md, double t, const double *x, double t_out, double t_ground, double ghi, double dni,

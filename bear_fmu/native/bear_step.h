@@ -72,8 +72,9 @@ int bear_step(bear_model *model, double dt, double t, const double *x, double t_
               int internal_gains, int people, double *x_next);
 
 /* The same step under a first-order hold of the weather: end = {T_out, ghi, dni, dhi} at t + dt, the weather
- * ramping linearly from its values at t to them over the step (step.Step.step's end); the step must lie within
- * t's hour, whose schedules and ground temperature it holds. */
+ * ramping linearly from its values at t to them over the step (step.Step.step's end), z's heat of the state
+ * ramping to its value at the end state the step predicts; the step must lie within t's hour, whose schedules
+ * and ground temperature it holds. */
 int bear_step_ramp(bear_model *model, double dt, double t, const double *x, double t_out, double t_ground,
                    double ghi, double dni, double dhi, const double *end, const double *q_air, double activity,
                    const double *occupants, int internal_gains, int people, double *x_next);

@@ -18,7 +18,8 @@ per month; so the result does not depend on the communication step through the i
 size's discretisation is held; any other costs n exponentials (`BuildingModel.any_stepper`). Under paper and
 classic the node heat is Q_hvac+Q_other itself. Under the envelope physics it adds the building's hourly
 schedules (lights and equipment, occupants, infiltration, sky loss) of the hour, the solar gains of each
-surface and the films' changes (these at the state of each piece's start); the occupants inputs are
+surface and the films' changes (under the embedded weather ramped from the piece's start state to its
+predicted end state, `Step.step`; else held at the start state); the occupants inputs are
 people beyond the scheduled ones (their heat BEAR's, at the air node), so with the default full_occ = 0 and no
 inputs an envelope FMU is the free-floating building. Over the first warmup_days days from the start time the
 model reads its schedules, sun and embedded weather at the day after them (`warmup_time`): EnergyPlus's warm-up,
