@@ -1386,8 +1386,16 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
-    compact(md, md->z, md->zc);
-    return apply(md, dt, md->zc, 1, x);
+    /* the heated step is the free one and F times the change of the compact vector, which only the heat of
+     * the air nodes and of their zones' films takes: the product skips the rest, zeros */
+    compact(md, md->z, md->zc_end);
+    for (int j = 0; j < md->wide; j++)
+        md->zc_end[j] -= md->zc[j];
+    if (apply(md, dt, md->zc_end, 1, md->x_held))
+        return 1;
+    for (int i = 0; i < n; i++)
+        x[i] = free_t[i] + md->x_held[i];
+    return 0;
 }
 
 int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, double *x, const double *site,
