@@ -86,7 +86,8 @@ struct bear_model {
     double *held_FT, *Vinv_T, *Q_T, *V_T;
     /* workspace */
     double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
-    double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state */
+    double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state; the
+                                               * ideal step's heated change of zc and its product too */
     cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE], ramp_cache[PADE_CACHE];
     unsigned long clock;
 };
