@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import bear_fmu.env  # noqa: F401  (registers bear_fmu/Building-v0)
 from bear_fmu.env import BearEnv, BearVectorEnv
 from bear_fmu.model import BuildingModel, ModelSettings
+from bear_fmu.model.gains import KELVIN
 from bear_fmu.weather import read_epw, resolve_weather
 from state_space import NodeHeatStep
 
@@ -55,6 +56,27 @@ def test_checkers_pass(spec, tucson):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped)
+
+
+def test_bounds_beyond_what_the_physics_takes_are_infinite(spec, tucson):
+    """100 kW of cooling per zone takes OfficeSmall's zones below absolute zero within the bounds' year (the
+    default 8 kW does so in some prototypes' closets and corridors, or heats them until the held films run
+    away): the env still builds, the lows of its state infinite, the highs of the heating run finite, no NaN in
+    the space, its start inside it; a megawatt breaks the heating run too."""
+    def box(power):
+        env = _env(spec, tucson, settings=ModelSettings(physics="envelope", max_power=power), episode_days=1)
+        zones = env.unwrapped.task.layout.zones
+        space = env.observation_space
+        assert not np.isnan(space.low).any() and not np.isnan(space.high).any()
+        assert space.contains(env.reset(seed=0)[0])
+        return space.low[zones], space.high[zones]
+
+    low, high = box(1e5)
+    assert np.all(low == -np.inf) and np.all(np.isfinite(high)) and np.all(high > 100.0)
+    low, high = box(1e6)
+    assert np.all(low == -np.inf) and np.all(high == np.inf)
+    low, high = box(8000.0)  # the default: within what the physics takes
+    assert np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low > -KELVIN)
 
 
 def test_trajectory_is_the_model_stepped_with_its_node_heat(spec, tucson):

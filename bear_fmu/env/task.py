@@ -16,6 +16,7 @@ import pandas as pd
 from gymnasium import spaces
 
 from ..model import BuildingModel, ModelSettings
+from ..model.gains import KELVIN
 from ..model.occupancy import sensible_heat, sensible_heat_nonlinear
 from ..model.statespace import N_WEATHER_INPUTS
 from ..native import stepper
@@ -240,15 +241,29 @@ def envelope_state_bounds(task: "BuildingTask") -> tuple[np.ndarray, np.ndarray]
 
     Its state-dependent gains (occupants, airflows) leave no invariant box as simple as `state_bounds`'s:
     this one is empirical, the extreme commands giving the extreme temperatures of a near-monotone network.
+    Where the full power of a small zone drives a run beyond what the physics can take (a closet's 8 kW of
+    cooling takes it below absolute zero, where the long-wave exchange and the films run away or their roots
+    turn NaN), the run's side of the box is infinite: the lows for the cooling run, the highs for the heating
+    run.
     """
     step = stepper(task.model, task.settings.dt)
     x = np.tile(task.x0, (2, 1))
     q_air = np.stack([task.q_scale, -task.q_scale])
     lo, hi = x[0].copy(), x[0].copy()
-    for k, (t_out, t_ground, ghi, dni, dhi, activity) in enumerate(task.rows):
-        step.step(task.times[k], x, t_out, t_ground, ghi, dni, dhi, q_air, activity, out=x)
-        np.minimum(lo, x.min(axis=0), out=lo)
-        np.maximum(hi, x.max(axis=0), out=hi)
+    broken = np.zeros(2, dtype=bool)
+    with np.errstate(invalid="ignore", over="ignore"):  # a broken run goes on as NaN until both are
+        for k, (t_out, t_ground, ghi, dni, dhi, activity) in enumerate(task.rows):
+            step.step(task.times[k], x, t_out, t_ground, ghi, dni, dhi, q_air, activity, out=x)
+            broken |= ~(x >= -KELVIN).all(axis=1)  # NaN or below absolute zero
+            if broken.all():
+                break
+            finite = x[~broken]
+            np.minimum(lo, finite.min(axis=0), out=lo)
+            np.maximum(hi, finite.max(axis=0), out=hi)
+    if broken[0]:
+        hi[:] = np.inf
+    if broken[1]:
+        lo[:] = -np.inf
     return lo - ENVELOPE_BOUND_MARGIN, hi + ENVELOPE_BOUND_MARGIN
 
 
