@@ -71,9 +71,15 @@ def test_bad_step_is_refused(dt):
         BuildingModel(spec).discrete(dt)
 
 
+def _envelope_model() -> BuildingModel:
+    from envelope_cases import two_zone_spec
+
+    return BuildingModel(two_zone_spec(), ModelSettings(physics="envelope"))
+
+
 def _two_zone_model(physics: str = "paper") -> BuildingModel:
     spec = BuildingSpec("two", (_box("A", 0, 10, wall=40.0, window=8.0), _box("B", 10, 20, wall=30.0)), U)
-    return BuildingModel(spec, ModelSettings(physics=physics))
+    return BuildingModel(spec, ModelSettings(physics=physics), time_zone=-7.0)
 
 
 def test_the_first_order_hold_is_the_ode_under_ramping_inputs():
@@ -93,8 +99,7 @@ def test_the_first_order_hold_is_the_ode_under_ramping_inputs():
             return ss.A @ x + ss.B @ (u0 + (u1 - u0) * t / dt)
 
         want = solve_ivp(rhs, (0.0, dt), x0, method="LSODA", rtol=1e-12, atol=1e-12).y[:, -1]
-        d = zoh(ss, dt)
-        for b_ramp in (ramp(ss, dt), ramp(ss, dt, model.modes)):
+        for d, b_ramp in ((zoh(ss, dt), ramp(ss, dt)), (zoh(ss, dt, model.modes), ramp(ss, dt, model.modes))):
             got = d.A_d @ x0 + d.B_d @ u0 + b_ramp @ (u1 - u0)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-8)
 
@@ -111,12 +116,30 @@ def test_the_ramp_factor_is_continuous_where_its_series_takes_over():
     np.testing.assert_allclose(got, exact, rtol=1e-14)
 
 
+@pytest.mark.parametrize("physics", ["classic", "paper", "envelope"])
+def test_the_modal_hold_equals_the_exponential(physics):
+    """`BuildingModel.discrete` (from the modes where A has them) equals the augmented exponential to 1e-12 of
+    its largest entry, at a step of seconds, an hour and a day; classic's nominal occupants make A unsymmetric
+    (the general decomposition), the other two are symmetric networks."""
+    model = _envelope_model() if physics == "envelope" else _two_zone_model(physics)
+    assert model.modes is not None
+    for dt in (7.0, 3600.0, 86400.0):
+        got, want = model.discrete(dt), zoh(model.ss, dt)
+        for a, b in ((got.A_d, want.A_d), (got.B_d, want.B_d)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+
+
 def test_a_modal_step_of_any_size_equals_the_exponential():
     """`BuildingModel.any_stepper` (modes, no matrix per size) steps as the expm step with the ramp, to 1e-12."""
+    from bear_fmu.model.discretize import DiscreteStateSpace, ramp
+    from bear_fmu.model.step import Step
+
     model = _two_zone_model()
     x = np.array([18.0, 24.0])
     for dt in (7.0, 900.0, 3599.5):
-        want = model.stepper(dt, ramp=True).step(0.0, x, 2.0, 10.0, 300.0, end=(6.0, 500.0, 0.0, 0.0))
+        d = zoh(model.ss, dt)
+        expm_step = Step(model, DiscreteStateSpace(d.A_d, d.B_d, dt, ramp(model.ss, dt)))
+        want = expm_step.step(0.0, x, 2.0, 10.0, 300.0, end=(6.0, 500.0, 0.0, 0.0))
         got = model.any_stepper(dt).step(0.0, x, 2.0, 10.0, 300.0, end=(6.0, 500.0, 0.0, 0.0))
         np.testing.assert_allclose(got, want, rtol=1e-12)
 

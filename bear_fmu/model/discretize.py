@@ -64,12 +64,17 @@ def ramp_phi(lam: np.ndarray, dt: float) -> np.ndarray:
     return dt * np.where(small, series, closed)
 
 
-def zoh(ss: StateSpace, dt: float) -> DiscreteStateSpace:
-    """Zero-order hold of a continuous model over dt seconds: expm([[A, B], [0, 0]] dt).
+def zoh(ss: StateSpace, dt: float, modes: Modes | None = None) -> DiscreteStateSpace:
+    """Zero-order hold of a continuous model over dt seconds: from the modes where given (A_d = V e^(lam dt)
+    V^-1, B_d = V phi V^-1 B: two products), else expm([[A, B], [0, 0]] dt), whose order n + m costs seconds
+    for a thousand states.
 
-    Works for singular A (an adiabatic zone), where BEAR's A^-1 (A_d - I) B does not.
+    Both work for singular A (an adiabatic zone), where BEAR's A^-1 (A_d - I) B does not.
     """
     dt = _check_dt(dt)
+    if modes is not None:
+        return DiscreteStateSpace(A_d=(modes.V * np.exp(modes.lam * dt)) @ modes.V_inv,
+                                  B_d=(modes.V * phi(modes.lam, dt)) @ (modes.V_inv @ ss.B), dt=dt)
     n, m = ss.n_states, ss.n_inputs
     aug = np.zeros((n + m, n + m))
     aug[:n, :n] = ss.A

@@ -126,12 +126,12 @@ class BuildingModel:
         return self.network.zone_names
 
     def discrete(self, dt: float | None = None, ramp: bool = False) -> DiscreteStateSpace:
-        """The exact discretisation for a step of dt seconds (default: settings.dt), cached; ramp: with the
-        first-order hold's B_ramp too."""
+        """The exact discretisation for a step of dt seconds (default: settings.dt), from A's modes where it
+        has them (`discretize.zoh`), cached; ramp: with the first-order hold's B_ramp too."""
         dt = float(self.settings.dt if dt is None else dt)
         d = self._discrete.get(dt)
         if d is None:
-            d = self._discrete[dt] = zoh(self.ss, dt)
+            d = self._discrete[dt] = zoh(self.ss, dt, self.modes)
         if ramp and d.B_ramp is None:
             d = self._discrete[dt] = DiscreteStateSpace(d.A_d, d.B_d, d.dt, ramp_inputs(self.ss, dt, self.modes))
         return d
