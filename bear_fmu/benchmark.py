@@ -24,6 +24,7 @@ import numpy as np
 from .model import ModelSettings
 from . import native
 from .native import build_info, c_library
+from .native.cstep import MIN_WORK_PER_THREAD, batch_threads
 
 # The original BEAR's OfficeMedium env step on this project's machines, as the issues quote it (us).
 BEAR_STEP_US = 44.0
@@ -521,7 +522,7 @@ def environment_info() -> dict:
             versions[pkg] = None
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "platform": platform.platform(), "packages": versions, "c_step": build_info(),
-            "c_fmu_flags": " ".join(c_runtime.CFLAGS)}
+            "batch_threads": batch_threads(), "c_fmu_flags": " ".join(c_runtime.CFLAGS)}
 
 
 def to_markdown(rows: list[Row], info: dict, quick: bool) -> str:
@@ -529,7 +530,9 @@ def to_markdown(rows: list[Row], info: dict, quick: bool) -> str:
     lines = ["# Speed table", "",
              f"Measured by `python validation/benchmark.py{' --quick' if quick else ''}` in one run on "
              f"{info['cpu']} ({info['cores']} cores), Python {info['python']}, the C step's library built by "
-             f"{info.get('c_step', 'nothing')} and the c runtime's FMUs compiled with `{info.get('c_fmu_flags', '')}`. "
+             f"{info.get('c_step', 'nothing')} (a batch in shares over {info.get('batch_threads', 1)} threads where "
+             f"each has {MIN_WORK_PER_THREAD:,} multiply-adds or more) and the c runtime's FMUs compiled with "
+             f"`{info.get('c_fmu_flags', '')}`. "
              "Median over repeats, spread = half the range. Ratios > 1 mean faster than the baseline named "
              "(for the scaling rows: cost relative to the smallest building; against EnergyPlus: our time over "
              "its time, < 1 faster).", ""]

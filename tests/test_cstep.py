@@ -192,6 +192,40 @@ def test_batch_equals_single_steps(specs):
             assert _relative(batch, numpy_batch) <= PER_STEP_RTOL, name
 
 
+def test_a_large_batch_steps_in_shares_over_threads_as_in_one(monkeypatch):
+    """A batch of 101 copies stepped in three shares (one bear_model a thread; a thread's work set to 30
+    copies': 34, 33, 34 copies) equals the same batch in one share bit for bit, in place too, and the numpy step
+    to round-off; a failing step's reason is raised from the shares as from one."""
+    from bear_fmu.native import cstep
+
+    model = BuildingModel(two_zone_spec(), ModelSettings(physics="envelope"))
+    rng = np.random.default_rng(11)
+    copies = 101
+    X = rng.uniform(10.0, 35.0, (copies, model.n_states))
+    t = rng.uniform(0.0, 365 * 86400.0, copies)
+    t_out, _, ghi, dni, dhi = _weather(t)
+    q = rng.uniform(-2000.0, 2000.0, (copies, model.n_zones))
+
+    def run(threads: str, x: np.ndarray, out=None, dt: float = 900.0) -> np.ndarray:
+        monkeypatch.setenv("OMP_NUM_THREADS", threads)
+        monkeypatch.setattr(cstep, "MIN_WORK_PER_THREAD", 30 * 2 * model.n_states ** 2)
+        return step.kernel.step(dt, model.n_zones, t, x, t_out, 12.0, ghi, dni, dhi, q, 110.0, None, True, True,
+                                out)
+
+    step = stepper(model, 900.0, "c")
+    one = run("1", X)
+    shared = run("3", X)
+    assert [count for _, _, count in step.kernel._shares(copies, model.n_states)] == [34, 33, 34]
+    np.testing.assert_array_equal(shared, one)
+    in_place = X.copy()
+    run("3", in_place, out=in_place)
+    np.testing.assert_array_equal(in_place, one)
+    np.testing.assert_allclose(one, model.stepper(900.0).step(t, X, t_out, 12.0, ghi, dni, dhi, q, 110.0),
+                               rtol=PER_STEP_RTOL, atol=0)
+    with pytest.raises(ValueError, match="positive finite"):
+        run("3", X, dt=-1.0)
+
+
 def test_the_occupants_heat_in_c_is_the_gains(specs):
     """The scheduled occupants' heat the env observes, in C, equals the envelope gains' (numpy) at any hour."""
     model = BuildingModel(specs("OfficeSmall"), ModelSettings(physics="envelope"))

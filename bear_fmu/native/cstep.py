@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import ctypes
 import importlib.machinery
+import os
 import warnings
 import weakref
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
 
@@ -23,6 +25,23 @@ LIBRARY_STEM = "_bear_step"
 NOT_BUILT = "the C step was not built with this install (no C compiler?): reinstall with one"
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _D = ctypes.c_double
+MIN_WORK_PER_THREAD = 2_000_000  # multiply-adds (2 n^2 a copy: the n x 2n product) worth a thread's hand-off
+
+
+def batch_threads() -> int:
+    """Threads a large batch steps on: OMP_NUM_THREADS where set (as BLAS reads it; Ray sets it to a worker's
+    CPUs), else the cores this process may run on."""
+    value = os.environ.get("OMP_NUM_THREADS", "")
+    if value.strip().isdigit() and int(value) > 0:
+        return int(value)
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+@lru_cache(maxsize=1)
+def _pool(workers: int, pid: int) -> ThreadPoolExecutor:
+    """The threads that step the other shares of a batch (ctypes lets go of the GIL during the C call); pid: a
+    forked child has none of its parent's threads, so it makes its own pool."""
+    return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bear-step")
 
 
 @lru_cache(maxsize=1)
@@ -79,6 +98,17 @@ class CKernel:
         if not self.ptr:
             raise ValueError(f"the C step refused the data block: {error.value.decode()}")
         self._finalizer = weakref.finalize(self, lib.bear_close, self.ptr)
+        self._twins: list[CKernel] = []  # more bear_models of the block: a thread's share of a batch each
+
+    def _shares(self, copies: int, n: int) -> list[tuple[CKernel, int, int]]:
+        """(kernel, first copy, count) per thread for a batch of copies of n states: one bear_model a thread, as
+        each has its own work space, and only as many threads as have MIN_WORK_PER_THREAD each (a paper
+        building's step is too small to hand over: the hand-off costs tens of microseconds)."""
+        threads = max(1, min(batch_threads(), copies * 2 * n * n // MIN_WORK_PER_THREAD))
+        while len(self._twins) < threads - 1:
+            self._twins.append(CKernel(self._block.raw))
+        bounds = np.linspace(0, copies, threads + 1).round().astype(int)
+        return [(k, int(a), int(b - a)) for k, a, b in zip([self, *self._twins], bounds[:-1], bounds[1:])]
 
     def error(self) -> str:
         """The C step's last error message."""
@@ -98,9 +128,10 @@ class CKernel:
                 result = out
             q = None if q_air is None else _doubles(q_air, (m,))
             occ = None if occupants is None else _doubles(occupants, (m,))
-            status = self.lib.bear_step(self.ptr, dt, float(t), x.ctypes.data, float(t_out), float(t_ground),
-                                         float(ghi), float(dni), float(dhi), _address(q), float(activity),
-                                         _address(occ), bool(internal_gains), bool(people), result.ctypes.data)
+            if self.lib.bear_step(self.ptr, dt, float(t), x.ctypes.data, float(t_out), float(t_ground), float(ghi),
+                                  float(dni), float(dhi), _address(q), float(activity), _address(occ),
+                                  bool(internal_gains), bool(people), result.ctypes.data):
+                raise ValueError(self.error())
         else:
             copies = x.shape[0]
             x = np.ascontiguousarray(x)
@@ -111,16 +142,29 @@ class CKernel:
                 weather[:, j] = value
             q = None if q_air is None else _doubles(q_air, (copies, m))
             occ = None if occupants is None else _doubles(occupants, (copies, m))
-            status = self.lib.bear_step_batch(self.ptr, dt, copies, _doubles(t, (copies,)).ctypes.data,
-                                               x.ctypes.data, weather.ctypes.data, _address(q),
-                                               _doubles(activity, (copies,)).ctypes.data, _address(occ),
-                                               bool(internal_gains), bool(people), result.ctypes.data)
-        if status:
-            raise ValueError(self.error())
+            arrays = (_doubles(t, (copies,)), x, weather, q, _doubles(activity, (copies,)), occ, result)
+            self._batch(dt, arrays, (1, x.shape[1], 5, m, 1, m, x.shape[1]), internal_gains, people)
         if out is not None and result is not out:
             out[...] = result
             return out
         return result
+
+    def _batch(self, dt: float, arrays: tuple[np.ndarray | None, ...], widths: tuple[int, ...],
+               internal_gains: bool, people: bool) -> None:
+        """bear_step_batch on the arrays (t, x, weather, q_air, activity, occupants, x_next; None: not given) of
+        widths values a copy, in shares over the batch threads (`batch_threads`); ValueError: the first failed
+        share's error."""
+        def share(kernel: CKernel, first: int, count: int) -> int:
+            at = [None if a is None else a.ctypes.data + 8 * first * w for a, w in zip(arrays, widths)]
+            return self.lib.bear_step_batch(kernel.ptr, dt, count, *at[:6], bool(internal_gains), bool(people),
+                                            at[6])
+
+        shares = self._shares(*arrays[1].shape)
+        others = [_pool(len(shares) - 1, os.getpid()).submit(share, *s) for s in shares[1:]]
+        statuses = [share(*shares[0])] + [f.result() for f in others]
+        for (kernel, _, _), status in zip(shares, statuses):
+            if status:
+                raise ValueError(kernel.error())
 
     def step_ramp(self, dt: float, m: int, t: float, x: np.ndarray, t_out: float, t_ground: float, ghi: float,
                   dni: float, dhi: float, end, q_air: np.ndarray | None, activity: float,
