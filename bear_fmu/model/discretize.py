@@ -119,10 +119,10 @@ def modes(ss: StateSpace, capacity: np.ndarray) -> Modes | None:
         v_inv = linalg.inv(v)
     except linalg.LinAlgError:
         return None
+    found = Modes(lam=lam, V=v, V_inv=v_inv)
     for dt in MODAL_TEST_DT:
-        d = zoh(ss, dt)
+        d, m = zoh(ss, dt), zoh(ss, dt, found)
         want = np.hstack([d.A_d, d.B_d])
-        got = np.hstack([(v * np.exp(lam * dt)) @ v_inv, (v * phi(lam, dt)) @ (v_inv @ ss.B)])
-        if np.abs(got - want).max() > MODAL_RTOL * max(1.0, np.abs(want).max()):
+        if np.abs(np.hstack([m.A_d, m.B_d]) - want).max() > MODAL_RTOL * max(1.0, np.abs(want).max()):
             return None
-    return Modes(lam=lam, V=v, V_inv=v_inv)
+    return found

@@ -104,7 +104,10 @@ class CKernel:
         """(kernel, first copy, count) per thread for a batch of copies of n states: one bear_model a thread, as
         each has its own work space, and only as many threads as have MIN_WORK_PER_THREAD each (a paper
         building's step is too small to hand over: the hand-off costs tens of microseconds)."""
-        threads = max(1, min(batch_threads(), copies, copies * 2 * n * n // MIN_WORK_PER_THREAD))
+        worth = copies * 2 * n * n // MIN_WORK_PER_THREAD
+        if worth < 2:  # the common small batch: no thread count to look up, no split to make
+            return [(self, 0, copies)]
+        threads = max(1, min(batch_threads(), copies, worth))
         while len(self._twins) < threads - 1:
             self._twins.append(CKernel(self._block.raw))
         bounds = np.linspace(0, copies, threads + 1).round().astype(int)
