@@ -280,13 +280,14 @@ def test_the_numpy_fallback_warns_where_the_c_step_is_missing(monkeypatch):
         cstep.stepper(model, 3600.0, "c")
 
 
-def _compile(tmp_path: Path, flags: list[str]) -> Path:
+def _compile(tmp_path: Path, flags: list[str], driver: Path = DRIVER,
+             sources: tuple[str, ...] = ("bear_step.c",)) -> Path:
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
-    exe = tmp_path / "drive_step"
-    command = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{NATIVE}", str(DRIVER),
-               str(NATIVE / "bear_step.c"), "-o", str(exe), "-lm"]
+    exe = tmp_path / driver.stem
+    command = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{NATIVE}", str(driver),
+               *(str(NATIVE / name) for name in sources), "-o", str(exe), "-lm"]
     subprocess.run(command, check=True, capture_output=True, text=True)
     return exe
 
@@ -330,13 +331,7 @@ def test_the_c_step_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, san
     """The step alone (tests/c_step/drive_step.c), built with AddressSanitizer and UBSan or run under valgrind,
     on the envelope (held, modal and batch steps, the ideal controller) and on paper without its modal
     decomposition (Pade): no fault, and the numpy step's numbers."""
-    if sanitizer == "valgrind":
-        if shutil.which("valgrind") is None:
-            pytest.skip("valgrind is not installed")
-        exe, prefix = _compile(tmp_path, ["-O1", "-g"]), ["valgrind", "--error-exitcode=9", "--leak-check=full",
-                                                            "--errors-for-leak-kinds=definite", "-q"]
-    else:
-        exe, prefix = _compile(tmp_path, [f"-fsanitize={sanitizer}", "-fno-omit-frame-pointer", "-g"]), []
+    exe, prefix = _sanitized(tmp_path, sanitizer)
     occupied = ModelSettings(physics="paper", full_occ=tuple(float(i % 3) for i in range(6)))
     cases = [(BuildingModel(specs("OfficeSmall"), ModelSettings(physics="envelope")), True),
              (BuildingModel(specs("OfficeSmall"), occupied), False)]
@@ -355,6 +350,68 @@ def test_the_c_step_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, san
         want, heat = _driven(model, 48, 900.0, 1234.5)
         assert _relative(got[:len(want)], want) <= 1e-11, sys.platform
         assert _relative(got[len(want):], heat.ravel()) <= 1e-11 and (heat > 0).any()
+
+
+def _sanitized(tmp_path: Path, sanitizer: str, driver: Path = DRIVER,
+               sources: tuple[str, ...] = ("bear_step.c",)) -> tuple[Path, list[str]]:
+    """A driver built for AddressSanitizer and UBSan, or for valgrind, and the command prefix that runs it."""
+    if sanitizer == "valgrind":
+        if shutil.which("valgrind") is None:
+            pytest.skip("valgrind is not installed")
+        return _compile(tmp_path, ["-O1", "-g"], driver, sources), \
+            ["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=definite", "-q"]
+    return _compile(tmp_path, [f"-fsanitize={sanitizer}", "-fno-omit-frame-pointer", "-g"], driver, sources), []
+
+
+def _env_driven(model: BuildingModel, steps: int, dt: float, occupants: int, classic: bool) -> np.ndarray:
+    """What drive_env.c prints, by BuildingTask's arithmetic in numpy over the numpy step."""
+    from bear_fmu.model.occupancy import sensible_heat, sensible_heat_nonlinear
+
+    m, zones = model.n_zones, np.arange(model.n_zones)
+    ac_map = np.where(zones % 3 == 2, 0.0, 1.0)
+    q_scale, weights, width = 1000.0 * ac_map, zones % 2 + 1.0, 2 * model.n_zones + 3
+    step, x, printed = model.stepper(dt), np.full(model.n_states, 21.0), []
+    for k in range(steps):
+        action = 1.5 * np.sin(k + zones)
+        command = np.clip(action, -1.0, 1.0) * ac_map
+        x_next = step.step(k * dt, x, *_weather(k * dt), command * q_scale, 120.0)
+        error = (x_next[:m] - 22.0) * ac_map
+        summary = [np.linalg.norm(command), np.linalg.norm(error),
+                   dt * np.minimum(np.abs(action), 1.0) @ q_scale, float(np.any(np.abs(action) > 1.0))]
+        j, t_occupants = (k, x[:m]) if classic else (k + 1, x_next[:m])
+        obs = j + np.arange(width) / 1000.0
+        obs[:m] = x_next[:m]
+        if occupants == 1:
+            obs[m + 3:] = model.gains.people_heat(j * dt, t_occupants)
+        elif occupants:
+            heat = sensible_heat if occupants == 2 else sensible_heat_nonlinear
+            obs[m + 3:] = heat(120.0, t_occupants.mean()) * weights
+        printed += [command, command * q_scale, error, summary, obs]
+        x = x_next
+    return np.concatenate(printed)
+
+
+@pytest.mark.parametrize("sanitizer", ["address,undefined", "valgrind"])
+def test_the_env_step_in_c_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, sanitizer):
+    """The env's step alone (tests/c_step/drive_env.c over env_step.c and bear_step.c), built with AddressSanitizer
+    and UBSan or run under valgrind, with scheduled occupants (envelope), the sensible polynomial and BEAR's lagged
+    observation (paper): no fault, and BuildingTask's numbers in numpy over the numpy step."""
+    exe, prefix = _sanitized(tmp_path, sanitizer, DRIVER.parent / "drive_env.c", ("bear_step.c", "env_step.c"))
+    occupied = ModelSettings(physics="paper", full_occ=tuple(float(i % 3) for i in range(6)))
+    cases = [(BuildingModel(specs("OfficeSmall"), ModelSettings(physics="envelope")), 1, False),
+             (BuildingModel(specs("OfficeSmall"), occupied), 2, False),
+             (BuildingModel(specs("OfficeSmall"), occupied), 3, True)]
+    for model, occupants, classic in cases:
+        path = tmp_path / "block.bin"
+        path.write_bytes(pack(model_entries(model, (900.0,))))
+        result = subprocess.run([*prefix, str(exe), str(path), "30", "900", str(occupants), str(int(classic))],
+                                capture_output=True, text=True,
+                                env={"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1"})
+        assert result.returncode == 0, result.stderr[-3000:]
+        got = np.array([float(v) for v in result.stdout.split()])
+        want = _env_driven(model, 30, 900.0, occupants, classic)
+        assert got.shape == want.shape
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-9)
 
 
 @pytest.mark.parametrize("dt", [3600.0, 1234.5])

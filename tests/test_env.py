@@ -15,6 +15,7 @@ from gymnasium.utils.env_checker import check_env
 import bear_fmu.env  # noqa: F401  (registers bear_fmu/Building-v0)
 from bear_fmu.env import BearEnv, L2Reward, Transition
 from bear_fmu.weather import read_epw, resolve_weather
+from env_helpers import assert_c_step_is_the_numpy_step
 from reference_cases import reference_settings, reference_spec
 
 CASES = [
@@ -91,6 +92,22 @@ def test_backends_agree(small, tucson, classic):
         np.testing.assert_allclose(rew_f, rew_n, rtol=0, atol=1e-9)
         assert [i["energy"] for i in info_f] == pytest.approx([i["energy"] for i in info_n], rel=1e-12)
     fmu.close()
+
+
+@pytest.mark.parametrize("options", [{"classic": True}, {"full_occ": [1, 2, 0, 0, 3, 1], "forecast": 2},
+                                     {"action_type": "discrete", "time_features": True},
+                                     {"ac_map": [1, 0, 1, 1, 0, 1], "beta": 0.3},
+                                     {"reward": lambda t: -float(t.energy) * 1e-6 - float(t.error @ t.error)}])
+def test_the_step_in_c_is_the_numpy_step(small, tucson, options):
+    """The native env's whole step in C (actions as arrays) against its numpy path (the same actions as lists), with
+    clipped actions, BEAR's observation, occupants, discrete levels, masked zones and a custom reward."""
+    rng = np.random.default_rng(5)
+    if options.get("action_type") == "discrete":
+        actions = rng.integers(0, 200, (30, 6))
+    else:
+        actions = rng.uniform(-1.4, 1.4, (30, 6)).astype(np.float32)
+    assert_c_step_is_the_numpy_step(lambda: BearEnv(small, tucson, backend="native", episode_days=1, **options),
+                                    actions)
 
 
 def test_fmu_reset_restores_state_without_reinstantiating(small, tucson, monkeypatch):

@@ -14,6 +14,7 @@ from bear_fmu.env import BearEnv, BearVectorEnv
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.model.gains import KELVIN
 from bear_fmu.weather import read_epw, resolve_weather
+from env_helpers import assert_c_step_is_the_numpy_step
 from state_space import NodeHeatStep
 
 pytest.importorskip("pyenergyplus")
@@ -118,6 +119,13 @@ def test_reset_is_reproducible_and_warmup_settles_the_mass(spec, tucson):
     cold.reset()
     np.testing.assert_array_equal(cold.state[:6], [18, 19, 20, 21, 22, 23])
     assert 18 <= cold.state.min() and cold.state.max() <= 23
+
+
+def test_the_step_in_c_is_the_numpy_step(spec, tucson):
+    """The envelope env's whole step in C, with its scheduled occupants in the observation, against its numpy path
+    over two days from a random start, actions beyond the box included."""
+    actions = np.random.default_rng(8).uniform(-1.2, 1.2, (48, len(spec.zones))).astype(np.float32)
+    assert_c_step_is_the_numpy_step(lambda: _env(spec, tucson, episode_days=2, random_start=True), actions, seed=3)
 
 
 def test_vector_env_equals_single_envs(spec, tucson):

@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..model import BuildingModel, Step
-from ..native import stepper
+from ..native import CStep, stepper
+from ..native.envstep import EnvKernel
 
 if TYPE_CHECKING:
     from .task import BuildingTask
@@ -44,14 +45,19 @@ class Backend(ABC):
 
 
 class NativeBackend(Backend):
-    """The model stepped directly: one matrix-vector product a step (and the envelope's node heat), no FMI."""
+    """The model stepped directly: one matrix-vector product a step (and the envelope's node heat), no FMI.
 
-    def __init__(self, model: BuildingModel, dt: float):
+    Given the env's task, where the C step is built, it also takes the env's whole step in C (`step_env`).
+    """
+
+    def __init__(self, model: BuildingModel, dt: float, task: "BuildingTask | None" = None):
         n, m = model.n_states, model.n_zones
         self._stepper = stepper(model, dt)
         self._states = (np.zeros(n), np.zeros(n))
         self._zones = (self._states[0][:m], self._states[1][:m])
         self._i = 0
+        self.fused = None if task is None or not isinstance(self._stepper, CStep) else \
+            _env_kernel(task, self._stepper, self._states)
 
     @property
     def step_function(self) -> Step:
@@ -77,6 +83,34 @@ class NativeBackend(Backend):
     def state(self) -> np.ndarray:
         """A copy of the model state (degC, zone air first, then the envelope mass)."""
         return self._states[self._i].copy()
+
+    def step_env(self, action: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The env's step k of its series in C (`fused`: the command, this step, the error and the next observation,
+        left in its arrays); the zone temperatures before and after, or None for an action with a NaN or infinite
+        entry (nothing stepped)."""
+        fused = self.fused
+        fused.action[:] = action
+        i = self._i
+        if fused.step(k, i):
+            return None
+        self._i = 1 - i
+        return self._zones[i], self._zones[1 - i]
+
+
+def _env_kernel(task: "BuildingTask", step: CStep, states: tuple[np.ndarray, np.ndarray]) -> EnvKernel:
+    """The env's step in C on these state buffers, with the task's commands, series, observation and occupants."""
+    if task.envelope:
+        occupants = "scheduled"
+    elif task.occupied:
+        occupants = "nonlinear" if task.classic else "sensible"
+    else:
+        occupants = "none"
+    f = task.forcing
+    return EnvKernel(step, states, ac_map=task.ac_map, q_scale=task.q_scale, target=task.target,
+                     occupant_weights=task.occupant_weights, times=task.times,
+                     site=np.column_stack([f.t_out, f.t_ground, f.ghi, f.dni, f.dhi, f.activity]), table=task.table,
+                     occupant_offset=task.layout.occupants.start, occupants=occupants, discrete=task.discrete,
+                     classic=task.classic)
 
 
 class FmuBackend(Backend):
@@ -165,7 +199,7 @@ BACKENDS = ("fmu", "native")
 def make_backend(name: str, task: "BuildingTask") -> Backend:
     """The backend of a task by name: "fmu" (FMPy steps the building's FMU) or "native"."""
     if name == "native":
-        return NativeBackend(task.model, task.settings.dt)
+        return NativeBackend(task.model, task.settings.dt, task)
     if name == "fmu":
         return FmuBackend(task)
     raise ValueError(f"backend must be one of {BACKENDS}, got {name!r}")

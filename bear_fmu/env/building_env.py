@@ -10,7 +10,7 @@ import numpy as np
 
 from ..model import BuildingModel, ModelSettings
 from ..native import CStep
-from .backends import make_backend
+from .backends import NativeBackend, make_backend
 from .config import BuildingSource, EnvConfig, WeatherSource, as_config
 from .task import BuildingTask, EpisodeWindow
 
@@ -149,6 +149,11 @@ class BearEnv(gym.Env[np.ndarray, np.ndarray]):
         self._rows, self._table, self._classic = task.rows, task.table, task.classic
         self._command, self._outcome, self._observe = task.command, task.outcome, task.observe
         self._q_scale = task.q_scale
+        self._judge = task.judge
+        # The whole step in one C call where it can be: the native backend on the C step, an action array of the
+        # action space's shape (other actions take the numpy path, the reference it is tested against).
+        self._fused = isinstance(self._backend, NativeBackend) and self._backend.fused is not None
+        self._action_shape = task.action_space.shape
         self._q = np.zeros(task.n_zones)
         self._T = np.zeros(task.n_zones)
         self._k = self._end = 0
@@ -200,6 +205,8 @@ class BearEnv(gym.Env[np.ndarray, np.ndarray]):
         k = self._k
         if k >= self._end:
             raise RuntimeError("call reset() first: no episode is running (or it has been truncated)")
+        if self._fused and type(action) is np.ndarray and action.shape == self._action_shape:
+            return self._step_in_c(action, k)
         a, magnitude, clipped = self._command(action)
         q = np.multiply(a, self._q_scale, out=self._q)
         t_out, t_ground, ghi, dni, dhi, activity = self._rows[k]
@@ -212,6 +219,20 @@ class BearEnv(gym.Env[np.ndarray, np.ndarray]):
         else:
             obs = self._observation(k, T, T)
         return obs, float(reward), False, k >= self._end, info
+
+    def _step_in_c(self, action: np.ndarray, k: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """`step` of k in one C call (the backend's `step_env`), the reward and info from its results."""
+        moved = self._backend.step_env(action, k)
+        if moved is None:
+            self._command(action)  # raises the reference path's ValueError naming the NaN or infinite entries
+        T_prev, T = moved
+        self._T = T
+        c = self._backend.fused
+        action_norm, error_norm, energy, clipped = c.summary.tolist()
+        reward, info = self._judge(c.command, c.q_hvac, T_prev, T, c.error, action_norm, error_norm, energy, k,
+                                   clipped != 0.0)
+        self._k = k = k + 1
+        return c.obs.copy(), float(reward), False, k >= self._end, info
 
     def _observation(self, j: int, T_occupants: np.ndarray, T: np.ndarray) -> np.ndarray:
         """Observation of zone temperatures T with the weather of series index j and the occupant heat at

@@ -520,11 +520,17 @@ class BuildingTask:
         err = T - self.target
         if self.masked:
             err *= self.ac_map
-        error_norm = _norms(err)
-        energy = self.settings.dt * (magnitude @ self.q_scale)
-        out = self.reward(Transition(
-            action=a, q_hvac=q, T_prev=T_prev, T=T, target=self.target, ac_map=self.ac_map, error=err,
-            action_norm=_norms(a), error_norm=error_norm, energy=energy, dt=self.settings.dt, step=k))
+        return self.judge(a, q, T_prev, T, err, _norms(a), _norms(err), self.settings.dt * (magnitude @ self.q_scale),
+                          k, clipped)
+
+    def judge(self, a: np.ndarray, q: np.ndarray, T_prev: np.ndarray, T: np.ndarray, err: np.ndarray,
+              action_norm: Any, error_norm: Any, energy: Any, k: int | np.ndarray,
+              clipped: bool | np.ndarray) -> tuple[Any, dict[str, Any]]:
+        """Reward and info of step(s) k from what `outcome` computes first: the errors ac_map (T - target) in K,
+        ||a||, ||err|| and the energy (J); the env's step in C (native/env_step.c) computes those itself."""
+        # Positional: a keyword Transition costs half a microsecond more, a tenth of a light building's step.
+        out = self.reward(Transition(a, q, T_prev, T, self.target, self.ac_map, err, action_norm, error_norm, energy,
+                                     self.settings.dt, k))
         reward, terms = out if isinstance(out, tuple) else (out, {})
         return reward, {"energy": energy, "comfort_deviation": error_norm * self.inv_sqrt_hvac,
                         "reward_terms": terms, "action_clipped": clipped}

@@ -494,6 +494,7 @@ static double sensible_heat_nonlinear(double m, double t)
 }
 
 double bear_sensible_heat(double activity, double t) { return sensible_heat_nonlinear(activity, t) + C4 * t; }
+double bear_sensible_heat_nonlinear(double activity, double t) { return sensible_heat_nonlinear(activity, t); }
 
 /* gains._hour: the row of an n-hour series repeating over the years that holds t s, and the share of it gone
  * (Python's float modulo, which takes the divisor's sign). */

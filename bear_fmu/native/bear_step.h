@@ -58,6 +58,9 @@ const char *bear_build_info(void);
  * EnergyPlus's polynomial, as bear_fmu/model/occupancy.py's sensible_heat. */
 double bear_sensible_heat(double activity, double t);
 
+/* Its part that is not linear in t (W/person): occupancy.py's sensible_heat_nonlinear, BEAR's Q_occ_poly. */
+double bear_sensible_heat_nonlinear(double activity, double t);
+
 /* The scheduled occupants' sensible heat per zone (m, W) at time t and zone air temperatures t_air (m, degC):
  * the envelope's people times EnergyPlus's polynomial clipped to [0, activity] (gains.EnvelopeGains.people_heat);
  * zeros under the other physics or without schedules. */

@@ -73,6 +73,7 @@ def c_library() -> ctypes.CDLL | None:
                                      ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
                                      ctypes.c_void_p, ctypes.c_void_p, _D, _D, ctypes.c_void_p, ctypes.c_void_p]
     lib.bear_people_heat.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, ctypes.c_void_p]
+    lib.bear_env_step.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
     lib.bear_vector.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
                                 ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p]
     return lib

@@ -7,21 +7,10 @@
  * holding every zone in [20, 24] C over STEPS steps of DT s from 21 degC under the same weather, every other
  * step active (its response rows read from the file ROWS: their width w, then m x w numbers).
  */
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "bear_step.h"
-
-static void weather(double t, double w[5])
-{
-    double day = sin(2.0 * 3.14159265358979323846 * t / 86400.0);
-    w[0] = 10.0 + 12.0 * day;
-    w[1] = 12.0;
-    w[2] = day > 0.0 ? 600.0 * day : 0.0;
-    w[3] = day > 0.0 ? 500.0 * day : 0.0;
-    w[4] = day > 0.0 ? 120.0 * day : 0.0;
-}
+#include "drive.h"
 
 int main(int argc, char **argv)
 {
@@ -29,25 +18,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: %s BLOCK STEPS DT NEW_DT B_HEAT\n", argv[0]);
         return 2;
     }
-    FILE *f = fopen(argv[1], "rb");
-    if (f == NULL || fseek(f, 0, SEEK_END) != 0) {
-        fprintf(stderr, "cannot read %s\n", argv[1]);
+    double *block;
+    bear_model *model = open_block(argv[1], &block);
+    if (model == NULL)
         return 2;
-    }
-    long size = ftell(f);
-    rewind(f);
-    double *block = malloc((size_t)size + 8);
-    if (block == NULL || fread(block, 1, (size_t)size, f) != (size_t)size) {
-        fprintf(stderr, "cannot read %s\n", argv[1]);
-        return 2;
-    }
-    fclose(f);
-    char error[512];
-    bear_model *model = bear_open(block, (size_t)size, error, sizeof error);
-    if (model == NULL) {
-        fprintf(stderr, "%s\n", error);
-        return 1;
-    }
     int n = bear_n_states(model), m = bear_n_zones(model), steps = atoi(argv[2]);
     double dt = atof(argv[3]), new_dt = atof(argv[4]);
     double *x = malloc(sizeof(double) * (size_t)n * 2), *q = malloc(sizeof(double) * (size_t)m * 2);
