@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from bear_fmu.model.gains import SolarGeometry
+from bear_fmu.model.shading import SkyShading
 
 YEAR = 2001  # a non-leap year: the TMY calendar
 SUBSTEPS = 6  # sun positions averaged per hour
@@ -88,18 +89,34 @@ def _sky_light(zenith: np.ndarray, sun_azimuth: np.ndarray, dni: np.ndarray, dhi
                     sun_azimuth, extra, airmass)
 
 
-def _sky(light: SkyLight, azimuth: float, tilt: float) -> np.ndarray:
-    """Hour-mean sky diffuse per W/m2 of DHI on one orientation under Perez's sky, shape (n_hours,)."""
+def _sky(light: SkyLight, azimuth: float, tilt: float, shading: SkyShading | None = None,
+         sunlit: np.ndarray | None = None) -> np.ndarray:
+    """Hour-mean sky diffuse per W/m2 of DHI on one orientation under Perez's sky, shape (n_hours,).
+
+    shading and sunlit (hourly): a shaded window's, which scale Perez's parts apart as EnergyPlus does: the
+    isotropic sky by shading.isotropic, the horizon band by shading.horizon, the circumsolar light by sunlit.
+    """
     import pvlib
 
     n, k = light.zenith.shape
     with np.errstate(invalid="ignore", divide="ignore"):  # the sun below the horizon: no anisotropic part
-        poa = pvlib.irradiance.perez(tilt, azimuth, np.repeat(light.dhi, k), np.repeat(light.dni, k),
-                                     light.extraterrestrial.ravel(), light.zenith.ravel(), light.azimuth.ravel(),
-                                     light.airmass.ravel(), model="allsitescomposite1990")
-    poa = np.nan_to_num(np.asarray(poa, dtype=float)).reshape(n, k).mean(axis=1)
+        parts = pvlib.irradiance.perez(tilt, azimuth, np.repeat(light.dhi, k), np.repeat(light.dni, k),
+                                       light.extraterrestrial.ravel(), light.zenith.ravel(), light.azimuth.ravel(),
+                                       light.airmass.ravel(), model="allsitescomposite1990", return_components=True)
+
+    def hourly(name: str) -> np.ndarray:
+        return np.nan_to_num(np.asarray(parts[name], dtype=float)).reshape(n, k).mean(axis=1)
+
+    isotropic = float(pvlib.irradiance.isotropic(tilt, 1.0))
+    if shading is None:
+        poa = hourly("poa_sky_diffuse")
+    else:
+        # Perez's horizon part may be negative (a darkened horizon): the shaded sum, as its unshaded one, is >= 0.
+        poa = np.maximum(hourly("poa_isotropic") * shading.isotropic + hourly("poa_horizon") * shading.horizon
+                         + hourly("poa_circumsolar") * np.asarray(sunlit, dtype=float)[:n], 0.0)
+        isotropic *= shading.isotropic
     lit = light.dhi > 0.0
-    return np.where(lit, poa / np.where(lit, light.dhi, 1.0), float(pvlib.irradiance.isotropic(tilt, 1.0)))
+    return np.where(lit, poa / np.where(lit, light.dhi, 1.0), isotropic)
 
 
 def _hemispherical(tilt: float, ground_reflectance: float, panes: int) -> tuple[float, float]:
@@ -121,12 +138,14 @@ def _hemispherical(tilt: float, ground_reflectance: float, panes: int) -> tuple[
 def solar_geometry(latitude: float, longitude: float, time_zone: float,
                    opaque_keys: list[tuple[float, float]], window_keys: list[tuple], dni: np.ndarray,
                    dhi: np.ndarray, ground_reflectance: float = 0.2, n_hours: int = 8760,
-                   sunlit: dict[str, np.ndarray] | None = None) -> SolarGeometry:
+                   sunlit: dict[str, np.ndarray] | None = None,
+                   sky_shading: dict[str, SkyShading] | None = None) -> SolarGeometry:
     """The hourly geometry of the given orientation groups at a site (degrees north/east, time zone in h).
 
     dni, dhi: the weather file's hourly direct normal and diffuse horizontal light (W/m2, row k the hour [k, k+1)),
     which shape Perez's sky. sunlit: per shaded window (a window key's fourth item) its hourly sunlit fraction,
-    EnergyPlus's shading of the model's shading surfaces, scaling its beam factor.
+    EnergyPlus's shading of the model's shading surfaces, scaling its beam factor and its sky's circumsolar part;
+    sky_shading: per shaded window, the shares of its isotropic sky and horizon band the shading leaves it (`_sky`).
     """
     if min(len(dni), len(dhi)) < n_hours:
         raise ValueError(f"the sky needs {n_hours} hours of DNI and DHI, got {len(dni)} and {len(dhi)}")
@@ -140,16 +159,16 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
         ground = np.zeros(len(keys))
         for g, key in enumerate(keys):
             azimuth, tilt, panes = float(key[0]), float(key[1]), panes_of(key)
-            beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, panes)
+            shade = key[3] if len(key) > 3 else ""
+            lit = np.asarray(sunlit[shade], dtype=float)[:n_hours] if shade else None
+            beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, panes) * (1.0 if lit is None else lit)
             sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, panes)
-            sky[:, g] = _sky(light, azimuth, tilt) * sky_iam
+            shading = (sky_shading or {}).get(shade) if shade else None
+            sky[:, g] = _sky(light, azimuth, tilt, shading, lit) * sky_iam
         return beam, sky, ground
 
     ob, osky, ognd = table(list(opaque_keys), lambda key: 0)
     wb, wsky, wgnd = table(list(window_keys), lambda key: int(key[2]))
-    for g, key in enumerate(window_keys):
-        if key[3]:
-            wb[:, g] *= np.asarray(sunlit[key[3]], dtype=float)[:n_hours]
     return SolarGeometry(
         opaque_keys=tuple((float(a), float(t)) for a, t in opaque_keys), opaque_beam=ob, opaque_sky=osky,
         opaque_ground=ognd, window_keys=tuple((float(a), float(t), int(p), str(s)) for a, t, p, s in window_keys),

@@ -181,8 +181,10 @@ def test_a_face_without_wind_has_still_air(denver: Path) -> None:
 
 
 def test_overhang_shades_the_windows(denver: Path) -> None:
-    """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam; annual heating within 10 %,
-    and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within 10 % of EnergyPlus's."""
+    """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam, the overhang's geometry their
+    sky, also their long-wave view of it (EnergyPlus's eio: 0.40 of the window's 0.50); annual heating and cooling
+    within 10 %, and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within 5 % of
+    EnergyPlus's."""
     import run  # validation/ashrae140/run.py
 
     from bear_fmu.energyplus.envelope import load_envelope_building
@@ -190,12 +192,14 @@ def test_overhang_shades_the_windows(denver: Path) -> None:
     spec = load_envelope_building(str(run.model_path("610")), str(denver), progress=False)
     keys = spec.extra["solar"]["window_keys"]
     assert [k[3] for k in keys] == ["ZONE SOUTH WINDOW 1", "ZONE SOUTH WINDOW 2"]  # a solar group each
+    assert [w["sky_view"] for w in spec.extra["envelope"]["windows"]] == pytest.approx([0.40, 0.40], abs=0.005)
     rows = {r["metric"]: r for r in run.case_rows("610", ("envelope",), "c")}
-    assert abs(rows["heating_MWh"]["envelope"] / rows["heating_MWh"]["energyplus"] - 1) < 0.10
+    for load in ("heating_MWh", "cooling_MWh"):
+        assert abs(rows[load]["envelope"] / rows[load]["energyplus"] - 1) < 0.10, load
     bare = {r["metric"]: r for r in run.case_rows("600", ("envelope",), "c")}["cooling_MWh"]
     shaded = {source: rows["cooling_MWh"][source] / bare[source] for source in ("envelope", "energyplus")}
     assert shaded["energyplus"] < 0.8  # the overhang matters
-    assert abs(shaded["envelope"] / shaded["energyplus"] - 1) < 0.10, shaded
+    assert abs(shaded["envelope"] / shaded["energyplus"] - 1) < 0.05, shaded
 
 
 def test_u_values_only_where_a_physics_needs_them(denver: Path, capsys: pytest.CaptureFixture) -> None:

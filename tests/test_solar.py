@@ -96,6 +96,62 @@ def test_sky_diffuse_on_walls_matches_energyplus(shared_dir: Path, tmp_path: Pat
     assert 0.5 * weather.data["dhi"].sum() < 0.7 * theirs[0]  # isotropic: a third short on the south wall
 
 
+@pytest.mark.parametrize("case", ["610", "630"])
+def test_shaded_windows_see_the_sky_energyplus_leaves_them(shared_dir: Path, tmp_path: Path, case: str) -> None:
+    """ASHRAE 140's windows under an overhang (610: south; 630: east and west, with fins too) in Denver: the share of the isotropic sky
+    the shading leaves each window, from the eio's vertices, against EnergyPlus's own (its eio's long-wave sky view
+    factor, the geometric one times that share, to two decimals); and a year of sky diffuse on them against
+    EnergyPlus's, its circumsolar part shaded by EnergyPlus's sunlit fraction as the beam is: within 7 % (measured:
+    610's south windows -0.5 %, 630's east -5.9 % and west -3.3 %; unshaded, 620's east, west and south walls get
+    2.3 to 3.2 % less of this weather's sky than in EnergyPlus), where the unshaded sky gives them 25 % (610) and
+    50 % (630) more."""
+    from bear_fmu.energyplus.envelope import _fields, _header, shading_geometry
+    from bear_fmu.energyplus.envelope_run import SUNLIT
+    from bear_fmu.model.shading import sky_shading
+    from bear_fmu.energyplus.runner import run_energyplus
+    from bear_fmu.weather import read_epw
+
+    model = json.loads((Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models"
+                        / f"{case}.epJSON").read_text())
+    name = "Surface Outside Face Incident Sky Diffuse Solar Radiation Rate per Area"
+    model["Output:Variable"] = {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
+                                for v in (name, SUNLIT)}
+    model["Output:SQLite"] = {"sql": {"option_type": "Simple"}}
+    model["Output:Surfaces:List"] = {"list": {"report_type": "DetailsWithVertices"}}
+    (tmp_path / "box.epJSON").write_text(json.dumps(model))
+    epw = shared_dir / "weather" / "725650TYCST.epw"
+    out = run_energyplus(tmp_path / "box.epJSON", epw, tmp_path / "run", progress=False)
+    eio = (out / "eplusout.eio").read_text()
+    polygons, shades = shading_geometry(eio)
+    windows = sorted(polygons)
+    assert len(windows) == 2 and shades
+    lines = eio.splitlines()
+    names = _header(lines, "HeatTransfer Surface")
+    records = {f[1]: dict(zip(names, f[1:])) for f in map(_fields, lines) if f[0] == "HeatTransfer Surface"}
+    skies = {w: sky_shading(polygons[w], shades) for w in windows}
+    for w in windows:
+        theirs = float(records[w]["ViewFactorToSky-IR"]) / float(records[w]["ViewFactorToSky"])
+        assert skies[w].isotropic == pytest.approx(theirs, abs=0.02)
+    with sqlite3.connect(out / "eplusout.sql") as db:
+        def hourly(variable: str, key: str) -> np.ndarray:
+            return np.array([v for (v,) in db.execute(
+                "select r.Value from ReportData r join ReportDataDictionary d on r.ReportDataDictionaryIndex = "
+                "d.ReportDataDictionaryIndex where d.Name = ? and d.KeyValue = ? order by r.TimeIndex",
+                (variable, key))])
+        theirs = np.array([hourly(name, w).sum() for w in windows])
+        sunlit = {w: hourly(SUNLIT, w) for w in windows}
+    weather = read_epw(epw)
+    # panes 0: the sky before the glass; the last, the first window unshaded
+    keys = [(float(records[w]["Azimuth {deg}"]), 90.0, 0, w) for w in windows] + \
+        [(float(records[windows[0]]["Azimuth {deg}"]), 90.0, 0)]
+    geo = solar_geometry(weather.latitude, weather.longitude, weather.time_zone, [], keys,
+                         weather.data["dni"].to_numpy(), weather.data["dhi"].to_numpy(), sunlit=sunlit,
+                         sky_shading=skies)
+    ours = weather.data["dhi"].to_numpy() @ geo.window_sky
+    assert ours[:2] == pytest.approx(theirs, rel=0.07)
+    assert ours[2] > 1.2 * theirs[0]
+
+
 def test_glazing_transmits_less_at_grazing_incidence():
     geo = solar_geometry(*DENVER, [SOUTH_WALL], [(180.0, 90.0, 1), (180.0, 90.0, 2)], *DARK, n_hours=HOURS)
     december_noon = 354 * 24 + 12

@@ -13,7 +13,9 @@ removed by `bear_fmu.energyplus.protocols`, or under ideal loads where EnergyPlu
 - from the zone-timestep outputs (eplusout.csv), averaged per hour: per zone the convective, long-wave
   radiant and visible heat of lights and equipment (zone totals minus the people's), occupant count and
   activity, infiltration mass flow; for the site, the long-wave sky deficit sigma (T_out^4 - T_sky^4);
-  where the model has shading surfaces, each window's sunlit fraction (its beam's scale in the solar geometry);
+  where the model has shading surfaces, each window's sunlit fraction (its beam's and circumsolar light's
+  scale in the solar geometry) and, from the eio's vertices, the shares of its isotropic sky and horizon the
+  shading surfaces leave it (`bear_fmu.model.shading`; its sky diffuse, and its long-wave view of the sky);
 - from the model (epJSON), its ZoneVentilation:DesignFlowRate objects: design flow, coefficients and
   temperature limits, with the run's hourly schedule values, wind at the zone's height and outdoor air density.
 Spec-level results are cached like the building specs (per EnergyPlus version, model and weather file), the
@@ -60,10 +62,12 @@ from bear_fmu.model.exterior import (ROUGHNESS, doe2_film, forced_at_height, pol
                                      tarp_forced, wind_profile)
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
 from bear_fmu.model.settings import AUTO, ModelSettings
+from bear_fmu.model.shading import SkyShading, sky_shading
 
 CACHE_NAMESPACE = "envelope"
 SITE_KEY = "site"
 SUNLIT_KEY = "sunlit"  # extract's hourly sunlit fractions of the shaded windows, for the solar geometry
+SKY_SHADING_KEY = "sky_shading"  # extract's isotropic and horizon sky shading ratios of the shaded windows
 RUN_KEY = "run"  # the EnergyPlus run the data came from: its protocol, and why it was not free-floating
 
 Source = Union[str, "os.PathLike[str]"]
@@ -181,6 +185,35 @@ def _surfaces(lines: list[str]) -> list[dict[str, str]]:
             rec["zone"] = zone
             out.append(rec)
     return out
+
+
+def _polygon(fields: list[str], names: list[str], what: str) -> np.ndarray:
+    """A record's vertices (k, 3) in m, world coordinates: the k = '#Sides' fields of x, y, z after that column
+    (Output:Surfaces:List DetailsWithVertices; the header names the first four vertices and then '{etc}')."""
+    at = names.index("#Sides") + 1  # fields[0] is the record's tag, names start with its first value
+    try:
+        sides = int(fields[at])
+        corners = np.array([float(v) for v in fields[at + 1:at + 1 + 3 * sides]]).reshape(sides, 3)
+    except (ValueError, IndexError):
+        raise EnvelopeExtractionError(f"{what}: eplusout.eio has no vertices (Output:Surfaces:List "
+                                      "DetailsWithVertices missing from the run?)") from None
+    return corners
+
+
+def shading_geometry(eio_text: str) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
+    """The windows' polygons by name and the shading surfaces' polygons of an eio with vertices; EnergyPlus's
+    mirrored copies ('Mir-', its way of casting shadows from both faces) left out."""
+    lines = eio_text.splitlines()
+    surface_names = _header(lines, "HeatTransfer Surface")
+    shading_names = _header(lines, "Shading Surface")
+    windows, shades = {}, []
+    for line in lines:
+        f = _fields(line)
+        if f[0] == "HeatTransfer Surface" and f[2].casefold() in _WINDOW_CLASSES:
+            windows[f[1].upper()] = _polygon(f, surface_names, f"window {f[1]}")
+        elif f[0] == "Shading Surface" and not f[1].upper().startswith("MIR-"):
+            shades.append(_polygon(f, shading_names, f"shading surface {f[1]}"))
+    return windows, shades
 
 
 def _position(tilt: float) -> str:
@@ -608,8 +641,9 @@ def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str,
 
 def extract(source: Source, weather: Path, ground12: list[float], *, progress: bool = True,
             spec: BuildingSpec | None = None, cache: bool = True) -> dict[str, Any]:
-    """Envelope, schedules, the shaded windows' hourly sunlit fractions and the run's protocol (JSON-compatible:
-    {"envelope": ..., "schedules": ..., "sunlit": {window: [8760 values]}, "run": {"protocol", "fallback_reason"}})
+    """Envelope, schedules, the shaded windows' hourly sunlit fractions and sky shading, and the run's protocol
+    (JSON-compatible: {"envelope": ..., "schedules": ..., "sunlit": {window: [8760 values]}, "sky_shading":
+    {window: [isotropic, horizon]} (`bear_fmu.model.shading.SkyShading`), "run": {"protocol", "fallback_reason"}})
     of a model in a weather; the EnergyPlus run's reports cached (`envelope_run.load_reports`) if `cache`.
 
     spec: the source's `load_building` spec, when the caller has it already.
@@ -623,15 +657,21 @@ def extract(source: Source, weather: Path, ground12: list[float], *, progress: b
     hourly = reports.hourly
     envelope = _envelope(reports.eio, spec, float(np.mean(_site(hourly, "Site Wind Speed"))),
                          forced_convection(model), doe2_roughness(model))
-    # EnergyPlus's shading of the model's own shading surfaces: each window then a solar group of its own.
+    # The model's own shading surfaces: each window then a solar group of its own, its beam scaled by EnergyPlus's
+    # sunlit fraction, its sky diffuse and its long-wave view of the sky by the share of the sky they leave it.
     sunlit = {w.name: hourly[SUNLIT][w.name].tolist() for w in envelope.windows if w.name in hourly.get(SUNLIT, {})}
+    skies = {}
+    if sunlit:
+        polygons, shades = shading_geometry(reports.eio)
+        skies = {name: dataclasses.astuple(sky_shading(polygons[name], shades)) for name in sunlit}
     envelope = dataclasses.replace(envelope, windows=tuple(
-        dataclasses.replace(w, shading=w.name) if w.name in sunlit else w for w in envelope.windows))
+        dataclasses.replace(w, shading=w.name, sky_view=w.sky_view * skies[w.name][0]) if w.name in sunlit else w
+        for w in envelope.windows))
     epw = read_epw(weather).data
     schedules = schedules_from_outputs(hourly, envelope.zones, ventilation,
                                        wind=(epw["wind_speed"].to_numpy(), epw["wind_direction"].to_numpy()))
     return {ENVELOPE_KEY: envelope.to_dict(), SCHEDULES_KEY: schedules.to_dict(), SUNLIT_KEY: sunlit,
-            RUN_KEY: {"protocol": reports.protocol, "fallback_reason": reports.fallback_reason}}
+            SKY_SHADING_KEY: skies, RUN_KEY: {"protocol": reports.protocol, "fallback_reason": reports.fallback_reason}}
 
 
 def envelope_code_digest() -> str:
@@ -639,10 +679,10 @@ def envelope_code_digest() -> str:
     reader, the envelope, exterior, airflow and gains physics): part of its cache key."""
     from bear_fmu import solar, weather
     from bear_fmu.energyplus import envelope_run, ground, protocols, runner
-    from bear_fmu.model import airflow, envelope, exterior, gains
+    from bear_fmu.model import airflow, envelope, exterior, gains, shading
 
     return source_digest(sys.modules[__name__], envelope_run, protocols, runner, ground, solar, weather, envelope,
-                         exterior, airflow, gains)
+                         exterior, airflow, gains, shading)
 
 
 def load_envelope_building(source: Source, weather: Source, *, ground12: list[float] | None = None,
@@ -667,9 +707,11 @@ def load_envelope_building(source: Source, weather: Source, *, ground12: list[fl
         data = extract(source, epw_path, ground, progress=progress, spec=spec, cache=cache)
         envelope = EnvelopeData.from_dict(data[ENVELOPE_KEY])
         sunlit = {name: np.asarray(values) for name, values in data.pop(SUNLIT_KEY).items()}
+        skies = {name: SkyShading(*values) for name, values in data.pop(SKY_SHADING_KEY).items()}
         solar = solar_geometry(epw.latitude, epw.longitude, epw.time_zone, opaque_groups(envelope.elements),
                                window_groups(envelope.windows), epw.data["dni"].to_numpy(),
-                               epw.data["dhi"].to_numpy(), envelope.ground_reflectance, sunlit=sunlit)
+                               epw.data["dhi"].to_numpy(), envelope.ground_reflectance, sunlit=sunlit,
+                               sky_shading=skies)
         data[SOLAR_KEY] = solar.to_dict()
         data[SITE_KEY] = {"weather_file": epw_path.name, "latitude": epw.latitude, "longitude": epw.longitude,
                           "time_zone": epw.time_zone, "ground_temperatures": ground}

@@ -44,7 +44,8 @@ VARIABLES = (
 )
 SCHEDULE_VALUE = "Schedule Value"
 SUNLIT = "Surface Outside Face Sunlit Fraction"  # requested where the model has shading surfaces
-# Shading surfaces: EnergyPlus's sunlit fraction of each window then scales its beam (no own shading geometry).
+# Shading surfaces: EnergyPlus's sunlit fraction of each window then scales its beam and circumsolar light (the
+# shares of its isotropic sky and horizon it still sees come from the surfaces' vertices, bear_fmu.model.shading).
 SHADING_TYPES = ("Shading:Site", "Shading:Site:Detailed", "Shading:Building", "Shading:Building:Detailed",
                  "Shading:Zone:Detailed", "Shading:Overhang", "Shading:Overhang:Projection", "Shading:Fin",
                  "Shading:Fin:Projection")
@@ -105,7 +106,9 @@ def run_model(model: dict[str, Any], protocol: str, ground12: list[float], perio
                                                  "reporting_frequency": "Timestep"}
     run["Output:Constructions"] = {"Output:Constructions 1": {"details_type_1": "Constructions",
                                                               "details_type_2": "Materials"}}
-    run["Output:Surfaces:List"] = {"Output:Surfaces:List 1": {"report_type": "Details"}}
+    # Vertices where shading surfaces shade the windows' sky (`envelope.shading_geometry`).
+    report = "DetailsWithVertices" if any(model.get(kind) for kind in SHADING_TYPES) else "Details"
+    run["Output:Surfaces:List"] = {"Output:Surfaces:List 1": {"report_type": report}}
     # The protocol writes the CSV alone; the eio (surfaces, constructions) and the table report are needed too.
     run["OutputControl:Files"]["OutputControl:Files 1"].update(output_eio="Yes", output_tabular="Yes")
     run["Output:Table:SummaryReports"] = {"Output:Table:SummaryReports 1": {"reports": [
