@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bear_fmu.model.shading import SkyShading, sky_shading, sunlit_fraction, window_points
+from bear_fmu.model.shading import SkyShading, sky_shading, unshaded_share, window_points
 
 # A south window 2 m wide and 1 m tall in the plane y = 0 (counter-clockwise seen from the south: normal -y).
 WINDOW = np.array([[2.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
@@ -40,16 +40,16 @@ def test_a_long_fin_beside_the_window_takes_half_its_sky_at_most():
     assert 0.5 < got.isotropic < 0.75 and got.horizon == pytest.approx(got.isotropic, abs=0.05)
 
 
-def test_the_sunlit_fraction_under_an_overhang_is_the_shadow_line():
-    """The sun square to the window at altitude alpha: the overhang's shadow reaches D tan(alpha) below it."""
+def test_the_sun_lights_the_window_below_the_overhang_s_shadow_line():
+    """The sun square to the window at altitude alpha: the overhang's shadow reaches D tan(alpha) below it, and the
+    rays from the points under that line (the share `sky_shading` counts per direction) meet the overhang."""
+    points = window_points(WINDOW)
     for altitude in (20.0, 45.0, 60.0):
         alt = np.radians(altitude)
-        sun = [0.0, -np.cos(alt), np.sin(alt)]
+        sun = np.array([[0.0, -np.cos(alt), np.sin(alt)]])
         shadow = 1.0 * np.tan(alt)  # depth 1 m
         exact = np.clip((1.5 - shadow) / 1.0, 0.0, 1.0)  # window from 0.5 to 1.5 m below the overhang
-        assert sunlit_fraction(WINDOW, [_overhang(1.5, 1.0)], sun)[0] == pytest.approx(exact, abs=1 / 8)
-    behind = sunlit_fraction(WINDOW, [], [[0.0, 1.0, 0.2], [0.0, -1.0, -0.1]])  # north; below the horizon
-    assert behind.tolist() == [0.0, 0.0]
+        assert unshaded_share(points, sun, [_overhang(1.5, 1.0)])[0] == pytest.approx(exact, abs=1 / 8)
 
 
 def test_window_points_cover_the_window_and_bad_polygons_are_refused():

@@ -108,7 +108,7 @@ def _env_kernel(task: "BuildingTask", step: CStep, states: tuple[np.ndarray, np.
     f = task.forcing
     return EnvKernel(step, states, ac_map=task.ac_map, q_scale=task.q_scale, target=task.target,
                      occupant_weights=task.occupant_weights, times=task.times,
-                     site=np.column_stack([f.t_out, f.t_ground, f.ghi, f.dni, f.dhi, f.activity]), table=task.table,
+                     site=np.column_stack([f.weather(WEATHER_INPUTS[:5]), f.activity]), table=task.table,
                      occupant_offset=task.layout.occupants.start, occupants=occupants, discrete=task.discrete,
                      classic=task.classic)
 

@@ -126,14 +126,3 @@ def sky_shading(window: np.ndarray, shades: Sequence[np.ndarray]) -> SkyShading:
     horizon = float((band * share[0]).sum() / band.sum()) if band.sum() > 0.0 else 1.0
     return SkyShading(isotropic, horizon)
 
-
-def sunlit_fraction(window: np.ndarray, shades: Sequence[np.ndarray], sun: np.ndarray) -> np.ndarray:
-    """The share of the window the sun lights from each direction `sun` (N, 3 unit vectors; 0 from behind it or
-    below the horizon): what EnergyPlus reports as its sunlit fraction, from the same geometry."""
-    window = np.asarray(window, dtype=float)
-    sun = np.atleast_2d(np.asarray(sun, dtype=float))
-    lit = np.zeros(len(sun))
-    front = (sun @ _normal(window) > 0.0) & (sun[:, 2] > 0.0)
-    if front.any():
-        lit[front] = unshaded_share(window_points(window), sun[front], shades) if shades else 1.0
-    return lit
