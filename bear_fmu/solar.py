@@ -4,7 +4,11 @@ For an orientation (azimuth clockwise from north, tilt from horizontal, degrees;
 and hour k of the year, [k, k+1) h local standard time (the EPW row that holds that hour's irradiance):
 - beam: the hour's mean of max(cos theta, 0), theta the angle of incidence (pvlib solar position and
   `irradiance.aoi`), zero while the sun is below the horizon; for glazing weighted by its angular
-  transmittance IAM(theta) = physical(theta)^panes (pvlib's Fresnel-and-absorption model of one pane);
+  transmittance relative to normal incidence, IAM(theta): that of its glass layers where the model gives them
+  (bear_fmu.model.glazing, from each layer's normal-incidence values), else, for a simple-glazing window,
+  physical(theta)^panes (pvlib's Fresnel-and-absorption model of one clear pane); the light the glass layers
+  absorb weighted by their summed absorptance relative to normal incidence (a simple-glazing window's by its
+  transmittance's);
 - sky: the hour's plane-of-array sky diffuse per W/m2 of DHI under Perez et al.'s (1990) anisotropic sky, as
   EnergyPlus's (pvlib `irradiance.perez`, all-sites composite coefficients: circumsolar and horizon brightening
   from the hour's DNI and DHI of the weather file and the sun's position); the isotropic view factor in an hour
@@ -18,12 +22,15 @@ Plane-of-array irradiance is then DNI beam + DHI sky + GHI ground, linear in the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from bear_fmu.model.envelope import ABSORBED, window_key
 from bear_fmu.model.gains import SolarGeometry
+from bear_fmu.model.glazing import Pane, relative_absorptance, relative_transmittance
 from bear_fmu.model.shading import SkyShading
 
 YEAR = 2001  # a non-leap year: the TMY calendar
@@ -51,16 +58,28 @@ def pane_iam(aoi: np.ndarray | float, panes: int) -> np.ndarray:
     return np.asarray(pvlib.iam.physical(aoi, n=GLASS_N, K=GLASS_K, L=GLASS_L), dtype=float) ** panes
 
 
-def _beam(zenith: np.ndarray, sun_azimuth: np.ndarray, azimuth: float, tilt: float, panes: int) -> np.ndarray:
-    """Hour-mean beam factor cos+(theta) [x IAM for glazing] of one orientation, shape (n_hours,)."""
+def window_iam(panes: int, glass: tuple[Pane, ...], part: str = "") -> Callable[[np.ndarray], np.ndarray] | None:
+    """A window's angular transmittance (part ABSORBED: its layers' absorptance) relative to normal incidence,
+    of the incidence (degrees): its glass layers' where it has them, else `panes` clear panes' transmittance;
+    None for no glass at all (0 panes: the light before the glazing)."""
+    if not (panes or glass):
+        return None
+    if glass:
+        return lambda aoi: (relative_absorptance if part == ABSORBED else relative_transmittance)(glass, aoi)
+    return lambda aoi: pane_iam(aoi, panes)
+
+
+def _beam(zenith: np.ndarray, sun_azimuth: np.ndarray, azimuth: float, tilt: float,
+          iam: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
+    """Hour-mean beam factor cos+(theta) [x iam(theta) for glazing] of one orientation, shape (n_hours,)."""
     import pvlib
 
     # pvlib's own beam term (DNI = 1 W/m2): max(cos aoi, 0).
     cos = pvlib.irradiance.beam_component(tilt, azimuth, zenith, sun_azimuth, 1.0)
     factor = np.where(zenith < 90.0, cos, 0.0)
-    if panes:
+    if iam is not None:
         aoi = pvlib.irradiance.aoi(tilt, azimuth, zenith, sun_azimuth)
-        factor = factor * pane_iam(np.minimum(aoi, 90.0), panes)
+        factor = factor * iam(np.minimum(aoi, 90.0))
     return factor.mean(axis=1)
 
 
@@ -119,18 +138,15 @@ def _sky(light: SkyLight, azimuth: float, tilt: float, shading: SkyShading | Non
     return np.where(lit, poa / np.where(lit, light.dhi, 1.0), isotropic)
 
 
-def _hemispherical(tilt: float, ground_reflectance: float, panes: int) -> tuple[float, float]:
+def _hemispherical(tilt: float, ground_reflectance: float, iam: Callable[[np.ndarray], np.ndarray] | None
+                   ) -> tuple[float, float]:
     """(sky IAM, ground factor) of one orientation: the sky's hemispherical mean IAM (1 for opaque faces) and the
     ground's isotropic view factor times the reflectance [x its hemispherical IAM for glazing]."""
     import pvlib
 
     ground = float(pvlib.irradiance.get_ground_diffuse(tilt, 1.0, albedo=ground_reflectance))
-    if not panes:
+    if iam is None:
         return 1.0, ground
-
-    def iam(aoi: np.ndarray) -> np.ndarray:
-        return pane_iam(aoi, panes)
-
     ground *= float(pvlib.iam.marion_integrate(iam, tilt, "ground")) if tilt > 0 else 1.0
     return float(pvlib.iam.marion_integrate(iam, tilt, "sky")), ground
 
@@ -151,25 +167,25 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
         raise ValueError(f"the sky needs {n_hours} hours of DNI and DHI, got {len(dni)} and {len(dhi)}")
     zenith, sun_az = _sun(latitude, longitude, time_zone, n_hours)
     light = _sky_light(zenith, sun_az, dni, dhi)
-    window_keys = [(k[0], k[1], k[2], k[3] if len(k) > 3 else "") for k in window_keys]  # unshaded: no fourth
+    window_keys = [window_key(k) for k in window_keys]  # unshaded, simple glazing: no fourth, fifth item
 
-    def table(keys: list[tuple], panes_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def table(keys: list[tuple], iam_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         beam = np.zeros((n_hours, len(keys)))
         sky = np.zeros((n_hours, len(keys)))
         ground = np.zeros(len(keys))
         for g, key in enumerate(keys):
-            azimuth, tilt, panes = float(key[0]), float(key[1]), panes_of(key)
+            azimuth, tilt, iam = float(key[0]), float(key[1]), iam_of(key)
             shade = key[3] if len(key) > 3 else ""
             lit = np.asarray(sunlit[shade], dtype=float)[:n_hours] if shade else None
-            beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, panes) * (1.0 if lit is None else lit)
-            sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, panes)
+            beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, iam) * (1.0 if lit is None else lit)
+            sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, iam)
             shading = (sky_shading or {}).get(shade) if shade else None
             sky[:, g] = _sky(light, azimuth, tilt, shading, lit) * sky_iam
         return beam, sky, ground
 
-    ob, osky, ognd = table(list(opaque_keys), lambda key: 0)
-    wb, wsky, wgnd = table(list(window_keys), lambda key: int(key[2]))
+    ob, osky, ognd = table(list(opaque_keys), lambda key: None)
+    wb, wsky, wgnd = table(window_keys, lambda key: window_iam(key[2], key[4], key[5]))
     return SolarGeometry(
         opaque_keys=tuple((float(a), float(t)) for a, t in opaque_keys), opaque_beam=ob, opaque_sky=osky,
-        opaque_ground=ognd, window_keys=tuple((float(a), float(t), int(p), str(s)) for a, t, p, s in window_keys),
+        opaque_ground=ognd, window_keys=tuple(window_keys),
         window_beam=wb, window_sky=wsky, window_ground=wgnd)

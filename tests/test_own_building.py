@@ -191,7 +191,9 @@ def test_overhang_shades_the_windows(denver: Path) -> None:
 
     spec = load_envelope_building(str(run.model_path("610")), str(denver), progress=False)
     keys = spec.extra["solar"]["window_keys"]
-    assert [k[3] for k in keys] == ["ZONE SOUTH WINDOW 1", "ZONE SOUTH WINDOW 2"]  # a solar group each
+    # A solar group each, for the light its panes pass and the light they absorb.
+    assert [(k[3], k[5]) for k in keys] == [(w, part) for w in ("ZONE SOUTH WINDOW 1", "ZONE SOUTH WINDOW 2")
+                                           for part in ("", "absorbed")]
     assert [w["sky_view"] for w in spec.extra["envelope"]["windows"]] == pytest.approx([0.40, 0.40], abs=0.005)
     rows = {r["metric"]: r for r in run.case_rows("610", ("envelope",), "c")}
     for load in ("heating_MWh", "cooling_MWh"):

@@ -7,7 +7,8 @@ removed by `bear_fmu.energyplus.protocols`, or under ideal loads where EnergyPlu
   surface, itself = adiabatic or internal mass), sun exposure and sky view factor; every construction's
   layers (thickness, conductivity, density, specific heat, resistance) and face absorptances, including
   the F-factor constructions EnergyPlus generates; every window construction's SHGC and normal-incidence
-  solar transmittance; the ground reflectance, the people's radiant fraction and the wind profiles of the
+  solar transmittance, and its glass layers' normal-incidence solar transmittance and reflectances where they are
+  the model's own WindowMaterial:Glazing (not a simple-glazing system's equivalent layer); the ground reflectance, the people's radiant fraction and the wind profiles of the
   weather station and the site (for the exterior films, at the run's mean wind speed; still air on a face
   the model declares NoWind);
 - from the zone-timestep outputs (eplusout.csv), averaged per hour: per zone the convective, long-wave
@@ -156,14 +157,42 @@ def parse_constructions(lines: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _window_constructions(lines: list[str]) -> dict[str, dict[str, float]]:
-    """Window construction name -> layers count, SHGC and solar transmittance at normal incidence."""
-    out = {}
-    for r in _records(lines, "WindowConstruction"):
-        out[_col(r, "Construction Name").upper()] = {
-            "layers": int(_col(r, "#Layers")), "shgc": float(_col(r, "SHGC")),
-            "transmittance": float(_col(r, "Solar Transmittance at Normal Incidence"))}
+def _window_constructions(lines: list[str], glazing: frozenset[str] = frozenset()) -> dict[str, dict[str, Any]]:
+    """Window construction name -> layers count, SHGC, solar transmittance at normal incidence and "glass": its
+    glass layers' (solar transmittance, front, back reflectance) at normal incidence, outside first, read from
+    the 'WindowMaterial:Glazing' records EnergyPlus lists after the construction's; empty unless every one is a
+    material named in `glazing` (a simple-glazing system's equivalent layer has other angular optics)."""
+    tag, glass_tag = "WindowConstruction", "WindowMaterial:Glazing"
+    names = _header(lines, tag)
+    glass_names = [n.strip() for n in _header(lines, glass_tag)] if any(
+        line.startswith(f"! <{glass_tag}>") for line in lines) else []
+    out: dict[str, dict[str, Any]] = {}
+    current: dict[str, Any] | None = None
+    for line in lines:
+        f = _fields(line)
+        if f[0] == tag:
+            r = dict(zip(names, f[1:]))
+            current = {"layers": int(_col(r, "#Layers")), "shgc": float(_col(r, "SHGC")),
+                       "transmittance": float(_col(r, "Solar Transmittance at Normal Incidence")), "glass": [],
+                       "own": True}
+            out[_col(r, "Construction Name").upper()] = current
+        elif f[0] == glass_tag and current is not None:
+            r = dict(zip(glass_names, f[1:]))
+            current["own"] = current["own"] and _col(r, "Material Name").upper() in glazing
+            current["glass"].append(tuple(float(_col(r, c)) for c in (
+                "Solar Transmittance", "Front Solar Reflectance", "Back Solar Reflectance")))
+        elif not f[0].startswith("WindowMaterial:"):
+            current = None
+    for w in out.values():
+        w["glass"] = tuple(w["glass"]) if w.pop("own") else ()
     return out
+
+
+def glazing_materials(model: dict[str, Any]) -> frozenset[str]:
+    """The names (upper case) of a model's WindowMaterial:Glazing layers described by spectral-average normal
+    values, whose angular optics follow from them (`bear_fmu.model.glazing`)."""
+    return frozenset(name.upper() for name, obj in model.get("WindowMaterial:Glazing", {}).items()
+                     if str(obj.get("optical_data_type", "SpectralAverage")).casefold() == "spectralaverage")
 
 
 def _surfaces(lines: list[str]) -> list[dict[str, str]]:
@@ -302,13 +331,14 @@ def doe2_roughness(model: dict[str, Any]) -> dict[str, float]:
 
 def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: dict[str, float],
                    wind_speed: float, forced: dict[str, float] | None = None,
-                   doe2: dict[str, float] | None = None) -> EnvelopeData:
+                   doe2: dict[str, float] | None = None, glazing: frozenset[str] = frozenset()) -> EnvelopeData:
     """The envelope of a building from the text of its eplusout.eio (see the module docstring).
 
     zone_heights: centroid height of each zone (m), where its exterior films see the wind; wind_speed: the
     weather file's mean wind speed (m/s), for the films of the state matrix; forced: `forced_convection` of the
     model, for the films that follow the hour's wind (None: films fixed at the mean); doe2: `doe2_roughness` of
-    the model, whose faces' fixed films are DOE-2's (the others': ISO 6946's).
+    the model, whose faces' fixed films are DOE-2's (the others': ISO 6946's); glazing: `glazing_materials` of the
+    model, the glass layers whose own angular optics the windows take.
     """
     doe2 = doe2 or {}
 
@@ -320,7 +350,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
 
     lines = eio_text.splitlines()
     constructions = parse_constructions(lines)
-    windows_by_construction = _window_constructions(lines)
+    windows_by_construction = _window_constructions(lines, glazing)
     surfaces = _surfaces(lines)
     factor, exponent, boundary_layer = site_wind_profile(lines)
     by_name = {s["Surface Name"].upper(): s for s in surfaces}
@@ -352,7 +382,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             u = float(_col(s, "Nominal U (with film coefs)"))
             windows.append(Window(name=name, zone=zone, area=area, u_value=u, shgc=w["shgc"],
                                   transmittance=min(w["transmittance"], w["shgc"]), azimuth=azimuth, tilt=tilt,
-                                  panes=_panes(w, u), sky_view=sky_view,
+                                  panes=_panes(w, u), glass=w["glass"], sky_view=sky_view,
                                   outside_resistance=film(name, wind, 0.84, tilt), forced_film=forced_film))
             continue
         c = constructions.get(construction)
@@ -633,10 +663,11 @@ def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float,
 
 
 def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str, float] | None,
-              doe2: dict[str, float] | None = None) -> EnvelopeData:
-    """The envelope of an eio text (`envelope_from_run`; doe2: `parse_envelope`'s)."""
+              doe2: dict[str, float] | None = None, glazing: frozenset[str] = frozenset()) -> EnvelopeData:
+    """The envelope of an eio text (`envelope_from_run`; doe2, glazing: `parse_envelope`'s)."""
     return parse_envelope(eio, {z.name.upper(): float(z.volume) for z in spec.zones},
-                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced, doe2)
+                          {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced, doe2,
+                          glazing)
 
 
 def extract(source: Source, weather: Path, ground12: list[float], *, progress: bool = True,
@@ -656,7 +687,7 @@ def extract(source: Source, weather: Path, ground12: list[float], *, progress: b
                                _schedules(ventilation), Path(tmp), cache=cache, progress=progress)
     hourly = reports.hourly
     envelope = _envelope(reports.eio, spec, float(np.mean(_site(hourly, "Site Wind Speed"))),
-                         forced_convection(model), doe2_roughness(model))
+                         forced_convection(model), doe2_roughness(model), glazing_materials(model))
     # The model's own shading surfaces: each window then a solar group of its own, its beam scaled by EnergyPlus's
     # sunlit fraction, its sky diffuse and its long-wave view of the sky by the share of the sky they leave it.
     sunlit = {w.name: hourly[SUNLIT][w.name].tolist() for w in envelope.windows if w.name in hourly.get(SUNLIT, {})}
@@ -679,10 +710,10 @@ def envelope_code_digest() -> str:
     reader, the envelope, exterior, airflow and gains physics): part of its cache key."""
     from bear_fmu import solar, weather
     from bear_fmu.energyplus import envelope_run, ground, protocols, runner
-    from bear_fmu.model import airflow, envelope, exterior, gains, shading
+    from bear_fmu.model import airflow, envelope, exterior, gains, glazing, shading
 
     return source_digest(sys.modules[__name__], envelope_run, protocols, runner, ground, solar, weather, envelope,
-                         exterior, airflow, gains, shading)
+                         exterior, airflow, gains, shading, glazing)
 
 
 def load_envelope_building(source: Source, weather: Source, *, ground12: list[float] | None = None,

@@ -55,10 +55,18 @@ from typing import Any
 import numpy as np
 
 from .building import BuildingSpec
+from .glazing import Pane, check_pane
 from .network import RCNetwork, layers_of, sorted_zones
 from .occupancy import LINEAR_T
 from .settings import ModelSettings
 from .statespace import N_WEATHER_INPUTS, StateSpace
+
+# A window solar group: (azimuth, tilt, panes, shading, glass layers, part), degrees (see `Window`); part
+# ABSORBED for the light its glass layers absorb, whose angular share is their absorptance's, "" for the light
+# they pass (and for a simple-glazing window's absorbed light: one angular transmittance stands for both).
+WindowKey = tuple[float, float, int, str, tuple[Pane, ...], str]
+ABSORBED = "absorbed"
+
 
 ENVELOPE_KEY = "envelope"  # BuildingSpec.extra key of the envelope description
 SCHEDULES_KEY = "schedules"  # BuildingSpec.extra key of the hourly gains/infiltration schedules
@@ -245,7 +253,9 @@ class Window:
     """Glazing of one zone: area (m2), rated U with films (W/m2K), SHGC and solar transmittance at normal
     incidence.
 
-    panes: number of glass panes (drives the angular transmittance); azimuth/tilt in degrees;
+    glass: its glass layers, outside first, each (solar transmittance, front and back reflectance) at normal
+    incidence, whose angular optics `bear_fmu.model.glazing` derives; empty for a simple-glazing window, whose
+    angular transmittance is that of `panes` clear panes (bear_fmu.solar.pane_iam); azimuth/tilt in degrees;
     outside_resistance: the exterior film at the site in m2K/W (forced_film as for `Element`). The glazing's own
     resistance, face to face, is 1/U less the rating's films (`rated_films`). shading: where the model's shading
     surfaces shade it, the name of its hourly sunlit fraction in the solar geometry (a solar group of its own).
@@ -260,6 +270,7 @@ class Window:
     azimuth: float
     tilt: float
     panes: int = 2
+    glass: tuple[Pane, ...] = ()
     sky_view: float = 0.5
     emissivity: float = 0.84
     outside_resistance: float = R_SE
@@ -272,6 +283,8 @@ class Window:
         if not 0 <= self.transmittance <= self.shgc <= 1:
             raise ValueError(f"window {self.name!r}: need 0 <= transmittance <= SHGC <= 1, got "
                              f"{self.transmittance}, {self.shgc}")
+        for layer in self.glass:
+            check_pane(layer, f"window {self.name!r}")
         if self.glass_resistance <= 0:
             raise ValueError(f"window {self.name!r}: U = {self.u_value} W/m2K is at or above its films' own")
 
@@ -309,7 +322,7 @@ class EnvelopeData:
         return {
             "zones": list(self.zones), "volumes": list(self.volumes),
             "elements": [{**e.__dict__, "layers": [list(l) for l in e.layers]} for e in self.elements],
-            "windows": [dict(w.__dict__) for w in self.windows],
+            "windows": [{**w.__dict__, "glass": [list(p) for p in w.glass]} for w in self.windows],
             "ground_reflectance": self.ground_reflectance,
             "people_radiant_fraction": list(self.people_radiant_fraction),
         }
@@ -321,7 +334,8 @@ class EnvelopeData:
             zones=tuple(data["zones"]), volumes=tuple(float(v) for v in data["volumes"]),
             elements=tuple(Element(**{**e, "layers": tuple((float(r), float(c)) for r, c in e["layers"])})
                            for e in data["elements"]),
-            windows=tuple(Window(**w) for w in data.get("windows", [])),
+            windows=tuple(Window(**{**w, "glass": tuple(tuple(float(v) for v in p) for p in w.get("glass", ()))})
+                          for w in data.get("windows", [])),
             ground_reflectance=float(data.get("ground_reflectance", 0.2)),
             people_radiant_fraction=tuple(float(v) for v in data.get("people_radiant_fraction", [])),
         )
@@ -471,18 +485,25 @@ def merge_windows(windows: tuple[Window, ...]) -> list[Window]:
     """Lump a zone's windows of one glazing, orientation and film into one of summed area (same physics: their
     faces share every temperature)."""
     return _lump(windows, lambda w: (w.zone.casefold(), w.u_value, w.shgc, w.transmittance, round(w.azimuth, 1),
-                                     round(w.tilt, 1), w.panes, round(w.sky_view, 2), w.emissivity,
+                                     round(w.tilt, 1), w.panes, w.glass, round(w.sky_view, 2), w.emissivity,
                                      round(w.outside_resistance, 4), w.forced_film is None, w.shading))
 
 
-def window_group(w: Window) -> tuple[float, float, int, str]:
-    """A window's solar group: (azimuth, tilt, panes, shading)."""
-    return round(w.azimuth, 1), round(w.tilt, 1), w.panes, w.shading
+def window_group(w: Window, part: str = "") -> WindowKey:
+    """A window's solar group of its transmitted light, or (part ABSORBED) of what its glass layers absorb."""
+    return round(w.azimuth, 1), round(w.tilt, 1), w.panes, w.shading, w.glass, part if w.glass else ""
 
 
-def window_groups(windows: tuple[Window, ...]) -> list[tuple[float, float, int, str]]:
-    """Distinct (azimuth, tilt, panes, shading) of the windows: one angular transmittance series each."""
-    return sorted({window_group(w) for w in windows})
+def window_key(key: tuple | list) -> WindowKey:
+    """A window group key from its items (JSON lists too); shading, glass and part may be left off (none)."""
+    glass = tuple(tuple(float(v) for v in p) for p in key[4]) if len(key) > 4 else ()
+    return (float(key[0]), float(key[1]), int(key[2]), str(key[3]) if len(key) > 3 else "", glass,
+            str(key[5]) if len(key) > 5 else "")
+
+
+def window_groups(windows: tuple[Window, ...]) -> list[WindowKey]:
+    """The windows' distinct solar groups (`window_group`): one angular series each."""
+    return sorted({window_group(w, part) for w in windows for part in ("", ABSORBED)})
 
 
 def opaque_groups(elements: tuple[Element, ...]) -> list[tuple[float, float]]:
@@ -559,7 +580,7 @@ class EnvelopeModel:
     solar: SolarMaps
     infiltration_mean: np.ndarray
     opaque_groups: tuple[tuple[float, float], ...]
-    window_groups: tuple[tuple[float, float, int, str], ...]
+    window_groups: tuple[WindowKey, ...]
     people_radiant_fraction: np.ndarray
     network: RCNetwork
     films: FilmMaps
@@ -788,12 +809,14 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     w_diff = np.zeros((n_all, len(wg)))
     for w, node, outside in window_nodes:
         zone = zone_of[w.zone.casefold()]
-        g = wg.index(window_group(w))
+        g, a = wg.index(window_group(w)), wg.index(window_group(w, ABSORBED))
         # The absorbed, inward-flowing part (SHGC - tau) is injected at the glazing's inside face, scaled so
         # that in steady state the zone receives exactly it (the rest of the injection flows back out).
         absorbed = w.area * window_absorptance(w) * unit[:, node]
-        w_beam[:, g] += w.area * w.transmittance * beam[:, zone] + absorbed
-        w_diff[:, g] += w.area * w.transmittance * sw[:, zone] + absorbed
+        w_beam[:, g] += w.area * w.transmittance * beam[:, zone]
+        w_diff[:, g] += w.area * w.transmittance * sw[:, zone]
+        w_beam[:, a] += absorbed
+        w_diff[:, a] += absorbed
         sky -= sky_longwave_loss(w.sky_view, w.tilt, w.emissivity) * w.area * unit[:, outside]
 
     # State space: inputs [T_out, T_ground, ghi, Q per state]; solar enters through Q (see gains.py).

@@ -47,7 +47,7 @@ import numpy as np
 from scipy import sparse
 
 from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, decode_array, encode_array, natural_convection,
-                       walton, windward_factor)
+                       WindowKey, walton, window_key, windward_factor)
 from .boundary import HOUR_S
 from .occupancy import sensible_heat_in_t
 from .step import _column
@@ -175,7 +175,8 @@ class SolarGeometry:
     opaque: keys (azimuth, tilt), beam (n_h, groups) = hour-mean cos+ of the incidence angle, sky (n_h, groups) =
     the hour's plane-of-array sky diffuse per W/m2 of DHI (Perez's anisotropic sky, bear_fmu.solar), ground
     (groups,) = the isotropic view factor times the ground reflectance. windows: keys (azimuth, tilt, panes,
-    shading), beam weighted by the angular transmittance (and a shaded window's sunlit fraction), sky and ground
+    shading, glass, part: `envelope.window_group`), beam weighted by the angular transmittance (the absorbed
+    part: absorptance) (and a shaded window's sunlit fraction), sky and ground
     by its hemispherical means.
     """
 
@@ -183,7 +184,7 @@ class SolarGeometry:
     opaque_beam: np.ndarray
     opaque_sky: np.ndarray
     opaque_ground: np.ndarray
-    window_keys: tuple[tuple[float, float, int, str], ...]
+    window_keys: tuple[WindowKey, ...]
     window_beam: np.ndarray
     window_sky: np.ndarray
     window_ground: np.ndarray
@@ -193,7 +194,8 @@ class SolarGeometry:
         return {
             "opaque_keys": [list(k) for k in self.opaque_keys], "opaque_beam": encode_array(self.opaque_beam),
             "opaque_sky": encode_array(self.opaque_sky), "opaque_ground": self.opaque_ground.tolist(),
-            "window_keys": [list(k) for k in self.window_keys], "window_beam": encode_array(self.window_beam),
+            "window_keys": [[*k[:4], [list(p) for p in k[4]], k[5]] for k in self.window_keys],
+            "window_beam": encode_array(self.window_beam),
             "window_sky": encode_array(self.window_sky), "window_ground": self.window_ground.tolist(),
         }
 
@@ -205,8 +207,7 @@ class SolarGeometry:
             opaque_beam=decode_array(data["opaque_beam"]).reshape(-1, len(data["opaque_keys"])),
             opaque_sky=decode_array(data["opaque_sky"]).reshape(-1, len(data["opaque_keys"])),
             opaque_ground=np.asarray(data["opaque_ground"], dtype=float),
-            window_keys=tuple((float(k[0]), float(k[1]), int(k[2]), str(k[3]) if len(k) > 3 else "")
-                              for k in data["window_keys"]),
+            window_keys=tuple(window_key(k) for k in data["window_keys"]),
             window_beam=decode_array(data["window_beam"]).reshape(-1, len(data["window_keys"])),
             window_sky=decode_array(data["window_sky"]).reshape(-1, len(data["window_keys"])),
             window_ground=np.asarray(data["window_ground"], dtype=float),

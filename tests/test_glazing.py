@@ -1,0 +1,109 @@
+"""Glass layers' angular optics against closed forms, and a year of a double pane's light against EnergyPlus's."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bear_fmu.model.glazing import absorptance, check_pane, optics, relative_absorptance, transmittance
+
+CLEAR = (0.834, 0.075, 0.075)  # ASHRAE 140-2020's pane
+ANGLES = np.array([0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 85.0])
+
+
+def _fresnel(n: float, aoi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r_s, r_p) of one face of glass of index n at incidence aoi (degrees), Snell and Fresnel by hand."""
+    c = np.cos(np.radians(aoi))
+    c_in = np.sqrt(1.0 - (np.sin(np.radians(aoi)) / n) ** 2)
+    return ((c - n * c_in) / (c + n * c_in)) ** 2, ((c_in - n * c) / (c_in + n * c)) ** 2
+
+
+def test_a_pane_keeps_its_normal_values_and_passes_nothing_at_grazing_incidence() -> None:
+    t, r, a = optics((CLEAR,), ANGLES)
+    assert (t[0], r[0], a[0, 0]) == pytest.approx((0.834, 0.075, 1 - 0.834 - 0.075), abs=1e-12)
+    assert np.all(np.diff(t) < 0) and np.all(np.diff(r) > 0)
+    assert transmittance((CLEAR,), 89.99) < 1e-3 and transmittance((CLEAR,), 90.0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_clear_glass_follows_fresnel_where_it_absorbs_nothing() -> None:
+    """A pane that absorbs nothing: each polarisation passes (1 - r) / (1 + r) of its face reflectance r."""
+    n = 1.5
+    r0 = ((n - 1) / (n + 1)) ** 2
+    pane = ((1 - r0) / (1 + r0), 2 * r0 / (1 + r0), 2 * r0 / (1 + r0))
+    r_s, r_p = _fresnel(n, ANGLES[:-1])
+    expected = 0.5 * ((1 - r_s) / (1 + r_s) + (1 - r_p) / (1 + r_p))
+    assert transmittance((pane,), ANGLES[:-1]) == pytest.approx(expected, rel=1e-9)
+    assert absorptance((pane,), ANGLES) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_layers_conserve_light_and_combine_with_their_inter_reflections() -> None:
+    """Three unlike layers (a coated one among them): T + R + the absorptances = 1 at every angle; two panes: the
+    closed form T1 T2 / (1 - R1 R2) and the outer pane absorbing its own share plus what the inner one reflects."""
+    layers = ((0.80, 0.075, 0.075), CLEAR, (0.45, 0.30, 0.12))
+    t, r, a = optics(layers, ANGLES)
+    assert t + r + a.sum(axis=0) == pytest.approx(np.ones_like(ANGLES), abs=1e-12)
+    one_t, one_r, one_a = optics((CLEAR,), ANGLES)
+    bounce = 1 - one_r ** 2
+    two_t, _, two_a = optics((CLEAR, CLEAR), ANGLES)
+    assert two_t == pytest.approx(one_t ** 2 / bounce, rel=1e-12)
+    assert two_a[0] == pytest.approx(one_a[0] * (1 + one_r * one_t / bounce), rel=1e-12)
+    assert two_a[1] == pytest.approx(one_a[0] * one_t / bounce, rel=1e-12)
+    # The absorbed share grows with the path through the glass before reflection takes over.
+    relative = relative_absorptance((CLEAR, CLEAR), ANGLES)
+    assert relative[0] == pytest.approx(1.0) and relative[4] > 1.1 > relative[6]
+
+
+def test_a_glass_layer_out_of_bounds_is_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="window 'W1'.*R front = 0.3"):
+        check_pane((0.8, 0.3, 0.1), "window 'W1'")
+
+
+def test_a_year_of_light_through_a_double_pane_matches_energyplus(shared_dir: Path, tmp_path: Path) -> None:
+    """ASHRAE 140's 600FF in Denver: the year's beam and diffuse light transmitted by its two south windows and
+    what their panes absorb, by the panes' own angular optics (the model's WindowMaterial:Glazing), against
+    EnergyPlus's, within 2 % (measured: beam +0.3 %, diffuse -1.1 %, absorbed -0.2 %; pvlib's clear-glass
+    transmittance, which the windows took before, gave 7 and 4 % more than EnergyPlus's)."""
+    from bear_fmu.energyplus.envelope import load_envelope_building
+    from bear_fmu.energyplus.runner import run_energyplus
+    from bear_fmu.model.envelope import ABSORBED, EnvelopeData, window_group
+    from bear_fmu.model.gains import SolarGeometry
+    from bear_fmu.weather import read_epw
+
+    source = Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models" / "600FF.epJSON"
+    epw = shared_dir / "weather" / "725650TYCST.epw"
+    names = {"beam": "Surface Window Transmitted Beam Solar Radiation Energy",
+             "diffuse": "Surface Window Transmitted Diffuse Solar Radiation Energy",
+             "absorbed": "Surface Window Total Glazing Layers Absorbed Solar Radiation Energy"}
+    model = json.loads(source.read_text())
+    model["Output:Variable"] = {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
+                                for v in names.values()}
+    (tmp_path / "600FF.epJSON").write_text(json.dumps(model))
+    out = run_energyplus(tmp_path / "600FF.epJSON", epw, tmp_path / "run", progress=False)
+    with sqlite3.connect(out / "eplusout.sql") as db:
+        theirs = {part: db.execute(
+            "select sum(r.Value) from ReportData r join ReportDataDictionary d on r.ReportDataDictionaryIndex = "
+            "d.ReportDataDictionaryIndex where d.Name = ?", (name,)).fetchone()[0] / 3.6e9
+            for part, name in names.items()}
+
+    spec = load_envelope_building(str(source), str(epw), progress=False)
+    envelope = EnvelopeData.from_dict(spec.extra["envelope"])
+    solar = SolarGeometry.from_dict(spec.extra["solar"])
+    weather = read_epw(epw).data
+    dni, dhi, ghi = (weather[k].to_numpy()[:8760] for k in ("dni", "dhi", "ghi"))
+    keys = list(solar.window_keys)
+    ours = {"beam": 0.0, "diffuse": 0.0, "absorbed": 0.0}
+    assert len(envelope.windows) == 2
+    for w in envelope.windows:
+        assert w.glass == (CLEAR, CLEAR)
+        g, a = keys.index(window_group(w)), keys.index(window_group(w, ABSORBED))
+        ours["beam"] += w.area * w.transmittance * (solar.window_beam[:, g] @ dni) / 1e6
+        ours["diffuse"] += w.area * w.transmittance * (
+            solar.window_sky[:, g] @ dhi + solar.window_ground[g] * ghi.sum()) / 1e6
+        ours["absorbed"] += w.area * absorptance(w.glass, 0.0).sum() * (
+            solar.window_beam[:, a] @ dni + solar.window_sky[:, a] @ dhi + solar.window_ground[a] * ghi.sum()) / 1e6
+    for part in names:
+        assert ours[part] == pytest.approx(theirs[part], rel=0.02), part
