@@ -4,11 +4,10 @@ For an orientation (azimuth clockwise from north, tilt from horizontal, degrees;
 and hour k of the year, [k, k+1) h local standard time (the EPW row that holds that hour's irradiance):
 - beam: the hour's mean of max(cos theta, 0), theta the angle of incidence (pvlib solar position and
   `irradiance.aoi`), zero while the sun is below the horizon; for glazing weighted by its angular
-  transmittance relative to normal incidence, IAM(theta): that of its glass layers where the model gives them
-  (bear_fmu.model.glazing, from each layer's normal-incidence values), else, for a simple-glazing window,
-  physical(theta)^panes (pvlib's Fresnel-and-absorption model of one clear pane); the light the glass layers
-  absorb weighted by their summed absorptance relative to normal incidence (a simple-glazing window's by its
-  transmittance's);
+  transmittance relative to normal incidence, IAM(theta): that of its glass layers (bear_fmu.model.glazing: from
+  each layer's normal-incidence values, or for a simple glazing system the simple window model's curves), else,
+  where the layers are unknown, physical(theta)^panes (pvlib's Fresnel-and-absorption model of one clear pane);
+  the light the glass layers absorb weighted by their summed absorptance relative to normal incidence;
 - sky: the hour's plane-of-array sky diffuse per W/m2 of DHI under Perez et al.'s (1990) anisotropic sky, as
   EnergyPlus's (pvlib `irradiance.perez`, all-sites composite coefficients: circumsolar and horizon brightening
   from the hour's DNI and DHI of the weather file and the sun's position); the isotropic view factor in an hour
@@ -30,7 +29,7 @@ import pandas as pd
 
 from bear_fmu.model.envelope import ABSORBED, window_key
 from bear_fmu.model.gains import SolarGeometry
-from bear_fmu.model.glazing import Pane, relative_absorptance, relative_transmittance
+from bear_fmu.model.glazing import Pane, Simple, relative_absorptance, relative_transmittance
 from bear_fmu.model.shading import SkyShading
 
 YEAR = 2001  # a non-leap year: the TMY calendar
@@ -58,14 +57,17 @@ def pane_iam(aoi: np.ndarray | float, panes: int) -> np.ndarray:
     return np.asarray(pvlib.iam.physical(aoi, n=GLASS_N, K=GLASS_K, L=GLASS_L), dtype=float) ** panes
 
 
-def window_iam(panes: int, glass: tuple[Pane, ...], part: str = "") -> Callable[[np.ndarray], np.ndarray] | None:
+def window_iam(panes: int, glass: tuple[Pane, ...], part: str = "", simple: Simple | tuple[()] = ()
+               ) -> Callable[[np.ndarray], np.ndarray] | None:
     """A window's angular transmittance (part ABSORBED: its layers' absorptance) relative to normal incidence,
-    of the incidence (degrees): its glass layers' where it has them, else `panes` clear panes' transmittance;
-    None for no glass at all (0 panes: the light before the glazing)."""
+    of the incidence (degrees): its glass layers' where it has them (a simple glazing system's one layer: the
+    simple window model's), else `panes` clear panes' transmittance; None for no glass at all (0 panes: the light
+    before the glazing)."""
     if not (panes or glass):
         return None
     if glass:
-        return lambda aoi: (relative_absorptance if part == ABSORBED else relative_transmittance)(glass, aoi)
+        relative = relative_absorptance if part == ABSORBED else relative_transmittance
+        return lambda aoi: relative(glass, aoi, simple or None)
     return lambda aoi: pane_iam(aoi, panes)
 
 
@@ -167,7 +169,7 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
         raise ValueError(f"the sky needs {n_hours} hours of DNI and DHI, got {len(dni)} and {len(dhi)}")
     zenith, sun_az = _sun(latitude, longitude, time_zone, n_hours)
     light = _sky_light(zenith, sun_az, dni, dhi)
-    window_keys = [window_key(k) for k in window_keys]  # unshaded, simple glazing: no fourth, fifth item
+    window_keys = [window_key(k) for k in window_keys]  # unshaded, layers unknown: no fourth item on
 
     def table(keys: list[tuple], iam_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         beam = np.zeros((n_hours, len(keys)))
@@ -184,7 +186,7 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
         return beam, sky, ground
 
     ob, osky, ognd = table(list(opaque_keys), lambda key: None)
-    wb, wsky, wgnd = table(window_keys, lambda key: window_iam(key[2], key[4], key[5]))
+    wb, wsky, wgnd = table(window_keys, lambda key: window_iam(key[2], key[4], key[5], key[6]))
     return SolarGeometry(
         opaque_keys=tuple((float(a), float(t)) for a, t in opaque_keys), opaque_beam=ob, opaque_sky=osky,
         opaque_ground=ognd, window_keys=tuple(window_keys),

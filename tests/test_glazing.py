@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bear_fmu.model.glazing import absorptance, check_pane, optics, relative_absorptance, transmittance
+from bear_fmu.model.glazing import (absorptance, check_pane, family_weights, optics, relative_absorptance,
+                                   simple_curves, transmittance)
 
 CLEAR = (0.834, 0.075, 0.075)  # ASHRAE 140-2020's pane
 ANGLES = np.array([0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 85.0])
@@ -62,27 +63,36 @@ def test_a_glass_layer_out_of_bounds_is_refused_by_name() -> None:
         check_pane((0.8, 0.3, 0.1), "window 'W1'")
 
 
-def test_a_year_of_light_through_a_double_pane_matches_energyplus(shared_dir: Path, tmp_path: Path) -> None:
-    """ASHRAE 140's 600FF in Denver: the year's beam and diffuse light transmitted by its two south windows and
-    what their panes absorb, by the panes' own angular optics (the model's WindowMaterial:Glazing), against
-    EnergyPlus's, within 2 % (measured: beam +0.3 %, diffuse -1.1 %, absorbed -0.2 %; pvlib's clear-glass
-    transmittance, which the windows took before, gave 7 and 4 % more than EnergyPlus's)."""
+def _year_of_window_light(shared_dir: Path, tmp_path: Path, simple: tuple[float, float] | None = None
+                          ) -> tuple[dict[str, float], dict[str, float], tuple]:
+    """(ours, EnergyPlus's) year of beam and diffuse light the windows of ASHRAE 140's 600FF in Denver transmit
+    and their panes absorb (MWh), and the windows; simple: (U, SHGC) of a simple glazing system for its glazing."""
     from bear_fmu.energyplus.envelope import load_envelope_building
     from bear_fmu.energyplus.runner import run_energyplus
     from bear_fmu.model.envelope import ABSORBED, EnvelopeData, window_group
     from bear_fmu.model.gains import SolarGeometry
     from bear_fmu.weather import read_epw
 
-    source = Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models" / "600FF.epJSON"
     epw = shared_dir / "weather" / "725650TYCST.epw"
     names = {"beam": "Surface Window Transmitted Beam Solar Radiation Energy",
              "diffuse": "Surface Window Transmitted Diffuse Solar Radiation Energy",
              "absorbed": "Surface Window Total Glazing Layers Absorbed Solar Radiation Energy"}
-    model = json.loads(source.read_text())
-    model["Output:Variable"] = {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
-                                for v in names.values()}
-    (tmp_path / "600FF.epJSON").write_text(json.dumps(model))
-    out = run_energyplus(tmp_path / "600FF.epJSON", epw, tmp_path / "run", progress=False)
+    model = json.loads((Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models"
+                        / "600FF.epJSON").read_text())
+    if simple is not None:
+        model["WindowMaterial:SimpleGlazingSystem"] = {"SIMPLE": {"u_factor": simple[0],
+                                                                  "solar_heat_gain_coefficient": simple[1]}}
+        for construction in model["Construction"].values():
+            if construction["outside_layer"] == "GLASS":
+                for layer in [k for k in construction if k.startswith("layer_")]:
+                    del construction[layer]
+                construction["outside_layer"] = "SIMPLE"
+    source = tmp_path / "600FF.epJSON"
+    source.write_text(json.dumps(model))
+    run = dict(model, **{"Output:Variable": {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
+                                             for v in names.values()}})
+    (tmp_path / "run.epJSON").write_text(json.dumps(run))
+    out = run_energyplus(tmp_path / "run.epJSON", epw, tmp_path / "run", progress=False)
     with sqlite3.connect(out / "eplusout.sql") as db:
         theirs = {part: db.execute(
             "select sum(r.Value) from ReportData r join ReportDataDictionary d on r.ReportDataDictionaryIndex = "
@@ -96,14 +106,55 @@ def test_a_year_of_light_through_a_double_pane_matches_energyplus(shared_dir: Pa
     dni, dhi, ghi = (weather[k].to_numpy()[:8760] for k in ("dni", "dhi", "ghi"))
     keys = list(solar.window_keys)
     ours = {"beam": 0.0, "diffuse": 0.0, "absorbed": 0.0}
-    assert len(envelope.windows) == 2
     for w in envelope.windows:
-        assert w.glass == (CLEAR, CLEAR)
         g, a = keys.index(window_group(w)), keys.index(window_group(w, ABSORBED))
         ours["beam"] += w.area * w.transmittance * (solar.window_beam[:, g] @ dni) / 1e6
         ours["diffuse"] += w.area * w.transmittance * (
             solar.window_sky[:, g] @ dhi + solar.window_ground[g] * ghi.sum()) / 1e6
-        ours["absorbed"] += w.area * absorptance(w.glass, 0.0).sum() * (
+        ours["absorbed"] += w.area * absorptance(w.glass, 0.0, w.simple or None).sum() * (
             solar.window_beam[:, a] @ dni + solar.window_sky[:, a] @ dhi + solar.window_ground[a] * ghi.sum()) / 1e6
-    for part in names:
+    return ours, theirs, envelope.windows
+
+
+def test_a_year_of_light_through_a_double_pane_matches_energyplus(shared_dir: Path, tmp_path: Path) -> None:
+    """ASHRAE 140's 600FF in Denver: the year's beam and diffuse light transmitted by its two south windows and
+    what their panes absorb, by the panes' own angular optics (the model's WindowMaterial:Glazing), against
+    EnergyPlus's, within 2 % (measured: beam +0.3 %, diffuse -1.1 %, absorbed -0.2 %; pvlib's clear-glass
+    transmittance, which the windows took before, gave 7 and 4 % more than EnergyPlus's)."""
+    ours, theirs, windows = _year_of_window_light(shared_dir, tmp_path)
+    assert len(windows) == 2 and all(w.glass == (CLEAR, CLEAR) and not w.simple for w in windows)
+    for part in ("beam", "diffuse", "absorbed"):
+        assert ours[part] == pytest.approx(theirs[part], rel=0.02), part
+
+
+def test_the_simple_window_model_picks_its_families_by_u_and_shgc() -> None:
+    """The simple window model's regions: a low-U low-SHGC window is family J, a middle-U one of SHGC 0.38 the
+    blend of F, G, H and I, a single pane of high SHGC family A; between regions, the blend is linear (half J,
+    half E at SHGC 0.40 below U 1.42; half way across the upper U border, half of each side's curve)."""
+    assert _nonzero(family_weights(1.0, 0.2)) == pytest.approx({"J": 1.0})
+    assert _nonzero(family_weights(2.044, 0.38)) == pytest.approx({"F": 0.25, "G": 0.25, "H": 0.25, "I": 0.25})
+    assert _nonzero(family_weights(5.8, 0.8)) == pytest.approx({"A": 1.0})
+    assert _nonzero(family_weights(1.0, 0.40)) == pytest.approx({"J": 0.5, "E": 0.5})
+    assert _nonzero(family_weights((3.4068 + 4.5424) / 2, 0.7)) == pytest.approx({"E": 0.5, "A": 0.5})
+    for u, shgc in ((1.0, 0.2), (2.044, 0.38), (3.9, 0.62), (5.8, 0.8)):
+        assert sum(family_weights(u, shgc).values()) == pytest.approx(1.0)
+        t, r = simple_curves((u, shgc), np.cos(np.radians(ANGLES)))
+        assert (t[0], r[0]) == (1.0, 0.0)
+        assert t[-1] < t[3] and r[-1] > r[3]  # 85 degrees against 45
+        assert simple_curves((u, shgc), np.array(0.0))[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def _nonzero(weights: dict[str, float]) -> dict[str, float]:
+    return {k: v for k, v in weights.items() if abs(v) > 1e-12}
+
+
+def test_a_year_of_light_through_a_simple_glazing_system_matches_energyplus(shared_dir: Path, tmp_path: Path) -> None:
+    """600FF's windows as a simple glazing system (U 2.04 W/m2K, SHGC 0.38: the ASHRAE 90.1 prototypes' office
+    window): EnergyPlus's one equivalent layer with the simple window model's angular curves, against
+    EnergyPlus's year of transmitted beam and diffuse light and of the light the layer absorbs, within 2 %
+    (measured: beam +0.7 %, diffuse -0.7 %, absorbed -0.3 %; two clear panes' Fresnel curve, which such windows
+    took before, gave 13.0 and 8.7 % more beam and diffuse)."""
+    ours, theirs, windows = _year_of_window_light(shared_dir, tmp_path, simple=(2.0441736, 0.38))
+    assert all(w.simple == (2.0441736, 0.38) and len(w.glass) == 1 for w in windows)
+    for part in ("beam", "diffuse", "absorbed"):
         assert ours[part] == pytest.approx(theirs[part], rel=0.02), part

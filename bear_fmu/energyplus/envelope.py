@@ -7,8 +7,9 @@ removed by `bear_fmu.energyplus.protocols`, or under ideal loads where EnergyPlu
   surface, itself = adiabatic or internal mass), sun exposure and sky view factor; every construction's
   layers (thickness, conductivity, density, specific heat, resistance) and face absorptances, including
   the F-factor constructions EnergyPlus generates; every window construction's SHGC and normal-incidence
-  solar transmittance, and its glass layers' normal-incidence solar transmittance and reflectances where they are
-  the model's own WindowMaterial:Glazing (not a simple-glazing system's equivalent layer); the ground reflectance, the people's radiant fraction and the wind profiles of the
+  solar transmittance, and its glass layers' normal-incidence solar transmittance and reflectances (a simple
+  glazing system's: the one equivalent layer EnergyPlus derives from it, with the system's U-factor and SHGC from
+  the model); the ground reflectance, the people's radiant fraction and the wind profiles of the
   weather station and the site (for the exterior films, at the run's mean wind speed; still air on a face
   the model declares NoWind);
 - from the zone-timestep outputs (eplusout.csv), averaged per hour: per zone the convective, long-wave
@@ -62,6 +63,7 @@ from bear_fmu.model.airflow import (air_density, design_flow_conductance, mass_f
 from bear_fmu.model.exterior import (ROUGHNESS, doe2_film, forced_at_height, polygon, sky_deficit, station_factor,
                                      tarp_forced, wind_profile)
 from bear_fmu.model.gains import NO_LIMIT, Schedules, Ventilation
+from bear_fmu.model.glazing import Simple
 from bear_fmu.model.settings import AUTO, ModelSettings
 from bear_fmu.model.shading import SkyShading, sky_shading
 
@@ -157,11 +159,14 @@ def parse_constructions(lines: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _window_constructions(lines: list[str], glazing: frozenset[str] = frozenset()) -> dict[str, dict[str, Any]]:
-    """Window construction name -> layers count, SHGC, solar transmittance at normal incidence and "glass": its
+def _window_constructions(lines: list[str], glazing: dict[str, Simple | None] | None = None
+                          ) -> dict[str, dict[str, Any]]:
+    """Window construction name -> layers count, SHGC, solar transmittance at normal incidence, "glass": its
     glass layers' (solar transmittance, front, back reflectance) at normal incidence, outside first, read from
-    the 'WindowMaterial:Glazing' records EnergyPlus lists after the construction's; empty unless every one is a
-    material named in `glazing` (a simple-glazing system's equivalent layer has other angular optics)."""
+    the 'WindowMaterial:Glazing' records EnergyPlus lists after the construction's, and "simple": the (U, SHGC) of
+    a simple glazing system (its one equivalent layer), else (); glass empty unless every layer is named in
+    `glazing` (`glazing_materials`: layers of other optical data are not modelled)."""
+    glazing = glazing or {}
     tag, glass_tag = "WindowConstruction", "WindowMaterial:Glazing"
     names = _header(lines, tag)
     glass_names = [n.strip() for n in _header(lines, glass_tag)] if any(
@@ -174,25 +179,33 @@ def _window_constructions(lines: list[str], glazing: frozenset[str] = frozenset(
             r = dict(zip(names, f[1:]))
             current = {"layers": int(_col(r, "#Layers")), "shgc": float(_col(r, "SHGC")),
                        "transmittance": float(_col(r, "Solar Transmittance at Normal Incidence")), "glass": [],
-                       "own": True}
+                       "own": True, "simple": ()}
             out[_col(r, "Construction Name").upper()] = current
         elif f[0] == glass_tag and current is not None:
             r = dict(zip(glass_names, f[1:]))
-            current["own"] = current["own"] and _col(r, "Material Name").upper() in glazing
+            material = _col(r, "Material Name").upper()
+            current["own"] = current["own"] and material in glazing
+            current["simple"] = glazing.get(material) or current["simple"]
             current["glass"].append(tuple(float(_col(r, c)) for c in (
                 "Solar Transmittance", "Front Solar Reflectance", "Back Solar Reflectance")))
         elif not f[0].startswith("WindowMaterial:"):
             current = None
     for w in out.values():
-        w["glass"] = tuple(w["glass"]) if w.pop("own") else ()
+        own = w.pop("own") and (not w["simple"] or len(w["glass"]) == 1)
+        w["glass"], w["simple"] = (tuple(w["glass"]), w["simple"]) if own else ((), ())
     return out
 
 
-def glazing_materials(model: dict[str, Any]) -> frozenset[str]:
-    """The names (upper case) of a model's WindowMaterial:Glazing layers described by spectral-average normal
-    values, whose angular optics follow from them (`bear_fmu.model.glazing`)."""
-    return frozenset(name.upper() for name, obj in model.get("WindowMaterial:Glazing", {}).items()
-                     if str(obj.get("optical_data_type", "SpectralAverage")).casefold() == "spectralaverage")
+def glazing_materials(model: dict[str, Any]) -> dict[str, Simple | None]:
+    """The glass layers whose angular optics the windows take (`bear_fmu.model.glazing`), by name (upper case):
+    the model's WindowMaterial:Glazing of spectral-average normal values (None: their optics follow from those)
+    and its WindowMaterial:SimpleGlazingSystem (their U-factor W/m2K and SHGC: the simple window model's)."""
+    out: dict[str, Simple | None] = {
+        name.upper(): None for name, obj in model.get("WindowMaterial:Glazing", {}).items()
+        if str(obj.get("optical_data_type", "SpectralAverage")).casefold() == "spectralaverage"}
+    for name, obj in model.get("WindowMaterial:SimpleGlazingSystem", {}).items():
+        out[name.upper()] = (float(obj["u_factor"]), float(obj["solar_heat_gain_coefficient"]))
+    return out
 
 
 def _surfaces(lines: list[str]) -> list[dict[str, str]]:
@@ -331,7 +344,8 @@ def doe2_roughness(model: dict[str, Any]) -> dict[str, float]:
 
 def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: dict[str, float],
                    wind_speed: float, forced: dict[str, float] | None = None,
-                   doe2: dict[str, float] | None = None, glazing: frozenset[str] = frozenset()) -> EnvelopeData:
+                   doe2: dict[str, float] | None = None, glazing: dict[str, Simple | None] | None = None
+                   ) -> EnvelopeData:
     """The envelope of a building from the text of its eplusout.eio (see the module docstring).
 
     zone_heights: centroid height of each zone (m), where its exterior films see the wind; wind_speed: the
@@ -382,7 +396,7 @@ def parse_envelope(eio_text: str, zone_volumes: dict[str, float], zone_heights: 
             u = float(_col(s, "Nominal U (with film coefs)"))
             windows.append(Window(name=name, zone=zone, area=area, u_value=u, shgc=w["shgc"],
                                   transmittance=min(w["transmittance"], w["shgc"]), azimuth=azimuth, tilt=tilt,
-                                  panes=_panes(w, u), glass=w["glass"], sky_view=sky_view,
+                                  panes=_panes(w, u), glass=w["glass"], simple=w["simple"], sky_view=sky_view,
                                   outside_resistance=film(name, wind, 0.84, tilt), forced_film=forced_film))
             continue
         c = constructions.get(construction)
@@ -663,7 +677,8 @@ def envelope_from_run(out: Path, spec: BuildingSpec, wind_speed: float,
 
 
 def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str, float] | None,
-              doe2: dict[str, float] | None = None, glazing: frozenset[str] = frozenset()) -> EnvelopeData:
+              doe2: dict[str, float] | None = None, glazing: dict[str, Simple | None] | None = None
+              ) -> EnvelopeData:
     """The envelope of an eio text (`envelope_from_run`; doe2, glazing: `parse_envelope`'s)."""
     return parse_envelope(eio, {z.name.upper(): float(z.volume) for z in spec.zones},
                           {z.name.upper(): float(z.z_centroid) for z in spec.zones}, wind_speed, forced, doe2,

@@ -55,16 +55,16 @@ from typing import Any
 import numpy as np
 
 from .building import BuildingSpec
-from .glazing import Pane, check_pane
+from .glazing import Pane, Simple, check_pane
 from .network import RCNetwork, layers_of, sorted_zones
 from .occupancy import LINEAR_T
 from .settings import ModelSettings
 from .statespace import N_WEATHER_INPUTS, StateSpace
 
-# A window solar group: (azimuth, tilt, panes, shading, glass layers, part), degrees (see `Window`); part
-# ABSORBED for the light its glass layers absorb, whose angular share is their absorptance's, "" for the light
-# they pass (and for a simple-glazing window's absorbed light: one angular transmittance stands for both).
-WindowKey = tuple[float, float, int, str, tuple[Pane, ...], str]
+# A window solar group: (azimuth, tilt, panes, shading, glass layers, part, simple), degrees (see `Window`);
+# part ABSORBED for the light its glass layers absorb, whose angular share is their absorptance's, "" for the
+# light they pass (and for a window without its layers, whose clear panes' transmittance stands for both).
+WindowKey = tuple[float, float, int, str, tuple[Pane, ...], str, Simple | tuple[()]]
 ABSORBED = "absorbed"
 
 
@@ -254,8 +254,10 @@ class Window:
     incidence.
 
     glass: its glass layers, outside first, each (solar transmittance, front and back reflectance) at normal
-    incidence, whose angular optics `bear_fmu.model.glazing` derives; empty for a simple-glazing window, whose
-    angular transmittance is that of `panes` clear panes (bear_fmu.solar.pane_iam); azimuth/tilt in degrees;
+    incidence, whose angular optics `bear_fmu.model.glazing` derives; simple: for a simple glazing system, its
+    (U-factor W/m2K, SHGC), glass then its one equivalent layer, whose angular optics are the simple window
+    model's; glass empty (its layers unknown): the angular transmittance of `panes` clear panes
+    (bear_fmu.solar.pane_iam); azimuth/tilt in degrees;
     outside_resistance: the exterior film at the site in m2K/W (forced_film as for `Element`). The glazing's own
     resistance, face to face, is 1/U less the rating's films (`rated_films`). shading: where the model's shading
     surfaces shade it, the name of its hourly sunlit fraction in the solar geometry (a solar group of its own).
@@ -271,6 +273,7 @@ class Window:
     tilt: float
     panes: int = 2
     glass: tuple[Pane, ...] = ()
+    simple: Simple | tuple[()] = ()
     sky_view: float = 0.5
     emissivity: float = 0.84
     outside_resistance: float = R_SE
@@ -285,6 +288,9 @@ class Window:
                              f"{self.transmittance}, {self.shgc}")
         for layer in self.glass:
             check_pane(layer, f"window {self.name!r}")
+        if self.simple and len(self.glass) != 1:
+            raise ValueError(f"window {self.name!r}: a simple glazing system is one equivalent layer, got "
+                             f"{len(self.glass)}")
         if self.glass_resistance <= 0:
             raise ValueError(f"window {self.name!r}: U = {self.u_value} W/m2K is at or above its films' own")
 
@@ -322,7 +328,8 @@ class EnvelopeData:
         return {
             "zones": list(self.zones), "volumes": list(self.volumes),
             "elements": [{**e.__dict__, "layers": [list(l) for l in e.layers]} for e in self.elements],
-            "windows": [{**w.__dict__, "glass": [list(p) for p in w.glass]} for w in self.windows],
+            "windows": [{**w.__dict__, "glass": [list(p) for p in w.glass], "simple": list(w.simple)}
+                        for w in self.windows],
             "ground_reflectance": self.ground_reflectance,
             "people_radiant_fraction": list(self.people_radiant_fraction),
         }
@@ -334,7 +341,8 @@ class EnvelopeData:
             zones=tuple(data["zones"]), volumes=tuple(float(v) for v in data["volumes"]),
             elements=tuple(Element(**{**e, "layers": tuple((float(r), float(c)) for r, c in e["layers"])})
                            for e in data["elements"]),
-            windows=tuple(Window(**{**w, "glass": tuple(tuple(float(v) for v in p) for p in w.get("glass", ()))})
+            windows=tuple(Window(**{**w, "glass": tuple(tuple(float(v) for v in p) for p in w.get("glass", ())),
+                                    "simple": tuple(float(v) for v in w.get("simple", ()))})
                           for w in data.get("windows", [])),
             ground_reflectance=float(data.get("ground_reflectance", 0.2)),
             people_radiant_fraction=tuple(float(v) for v in data.get("people_radiant_fraction", [])),
@@ -485,20 +493,21 @@ def merge_windows(windows: tuple[Window, ...]) -> list[Window]:
     """Lump a zone's windows of one glazing, orientation and film into one of summed area (same physics: their
     faces share every temperature)."""
     return _lump(windows, lambda w: (w.zone.casefold(), w.u_value, w.shgc, w.transmittance, round(w.azimuth, 1),
-                                     round(w.tilt, 1), w.panes, w.glass, round(w.sky_view, 2), w.emissivity,
+                                     round(w.tilt, 1), w.panes, w.glass, w.simple, round(w.sky_view, 2), w.emissivity,
                                      round(w.outside_resistance, 4), w.forced_film is None, w.shading))
 
 
 def window_group(w: Window, part: str = "") -> WindowKey:
     """A window's solar group of its transmitted light, or (part ABSORBED) of what its glass layers absorb."""
-    return round(w.azimuth, 1), round(w.tilt, 1), w.panes, w.shading, w.glass, part if w.glass else ""
+    return (round(w.azimuth, 1), round(w.tilt, 1), w.panes, w.shading, w.glass, part if w.glass else "",
+            w.simple)
 
 
 def window_key(key: tuple | list) -> WindowKey:
-    """A window group key from its items (JSON lists too); shading, glass and part may be left off (none)."""
+    """A window group key from its items (JSON lists too); shading, glass, part and simple may be left off."""
     glass = tuple(tuple(float(v) for v in p) for p in key[4]) if len(key) > 4 else ()
     return (float(key[0]), float(key[1]), int(key[2]), str(key[3]) if len(key) > 3 else "", glass,
-            str(key[5]) if len(key) > 5 else "")
+            str(key[5]) if len(key) > 5 else "", tuple(float(v) for v in key[6]) if len(key) > 6 else ())
 
 
 def window_groups(windows: tuple[Window, ...]) -> list[WindowKey]:

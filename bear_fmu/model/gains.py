@@ -175,7 +175,7 @@ class SolarGeometry:
     opaque: keys (azimuth, tilt), beam (n_h, groups) = hour-mean cos+ of the incidence angle, sky (n_h, groups) =
     the hour's plane-of-array sky diffuse per W/m2 of DHI (Perez's anisotropic sky, bear_fmu.solar), ground
     (groups,) = the isotropic view factor times the ground reflectance. windows: keys (azimuth, tilt, panes,
-    shading, glass, part: `envelope.window_group`), beam weighted by the angular transmittance (the absorbed
+    shading, glass, part, simple: `envelope.window_group`), beam weighted by the angular transmittance (the absorbed
     part: absorptance) (and a shaded window's sunlit fraction), sky and ground
     by its hemispherical means.
     """
@@ -194,7 +194,7 @@ class SolarGeometry:
         return {
             "opaque_keys": [list(k) for k in self.opaque_keys], "opaque_beam": encode_array(self.opaque_beam),
             "opaque_sky": encode_array(self.opaque_sky), "opaque_ground": self.opaque_ground.tolist(),
-            "window_keys": [[*k[:4], [list(p) for p in k[4]], k[5]] for k in self.window_keys],
+            "window_keys": [[*k[:4], [list(p) for p in k[4]], k[5], list(k[6])] for k in self.window_keys],
             "window_beam": encode_array(self.window_beam),
             "window_sky": encode_array(self.window_sky), "window_ground": self.window_ground.tolist(),
         }

@@ -11,6 +11,12 @@ glazing layers described by spectral-average normal values.
 
 A pane: (solar transmittance, front reflectance, back reflectance) at normal incidence, front facing outside;
 a face's reflectance that differs from the other's gives that side's own index.
+
+A simple glazing system (a window given by its U-factor and SHGC alone) is one equivalent layer whose angular
+optics are not Fresnel's but the simple window model's (Arasteh, Kohler and Griffith 2009, as the EnergyPlus
+Engineering Reference gives it): ten families of measured windows, A to J, each a pair of quartic polynomials in
+cos(theta) for the transmittance and reflectance relative to normal incidence, and a window takes the family of
+its region of the U-SHGC plane, blended linearly across the regions' borders (`simple_curves`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,30 @@ from __future__ import annotations
 import numpy as np
 
 Pane = tuple[float, float, float]
+Simple = tuple[float, float]  # a simple glazing system's (U-factor W/m2K, films included; SHGC)
+
+# The simple window model's families: transmittance curve T(c) = sum a_k c^k (k = 1..4, c = cos theta) and
+# reflectance curve R(c) = sum b_k c^k (k = 0..4) - T(c), both relative to normal incidence.
+_TRANSMITTANCE = {
+    "A": (3.36, -3.85, 1.49, 0.01), "B": (2.83, -2.42, 0.04, 0.55), "C": (2.45, -1.58, -0.64, 0.77),
+    "D": (2.85, -2.58, 0.40, 0.35), "E": (1.51, 2.49, -5.87, 2.88), "F": (1.21, 3.14, -6.37, 3.03),
+    "G": (1.09, 3.54, -6.84, 3.23), "H": (0.98, 3.83, -7.13, 3.33), "I": (0.79, 3.93, -6.86, 3.15),
+    "J": (0.08, 6.02, -8.84, 3.74)}
+_REFLECTANCE = {
+    "A": (1.0, -0.70, 2.57, -3.20, 1.33), "B": (1.0, -1.87, 6.50, -7.86, 3.23), "C": (1.0, -2.52, 8.40, -9.86, 3.99),
+    "D": (1.0, -1.85, 6.40, -7.64, 3.11), "E": (1.0, -1.57, 5.60, -6.82, 2.80), "F": (1.0, -3.15, 10.98, -13.14, 5.32),
+    "G": (1.0, -3.25, 11.32, -13.54, 5.49), "H": (1.0, -3.39, 11.70, -13.94, 5.64),
+    "I": (1.0, -4.06, 13.55, -15.74, 6.27), "J": (1.0, -4.35, 14.27, -16.32, 6.39)}
+# Blends of families the model's regions take, as weights.
+_BLENDS = {"FGHI": {"F": 0.25, "G": 0.25, "H": 0.25, "I": 0.25}, "FH": {"F": 0.5, "H": 0.5},
+           "BDCD": {"B": 0.25, "C": 0.25, "D": 0.5}}
+# Per band of U, the family (or blend) along SHGC: piecewise linear between (family, SHGC) points, flat beyond
+# them. The bands by U (W/m2K): low below 1.4195, middle from 1.7034 to 3.4068, high above 4.5424; linear in U
+# from one band's curve to the next between those limits.
+_LOW = (("J", 0.35), ("E", 0.45))
+_MIDDLE = (("FH", 0.25), ("FGHI", 0.30), ("FGHI", 0.50), ("E", 0.55))
+_HIGH = (("D", 0.30), ("BDCD", 0.45), ("BDCD", 0.60), ("A", 0.65))
+_BANDS = ((1.4195, _LOW), (1.7034, _MIDDLE), (3.4068, _MIDDLE), (4.5424, _HIGH))
 
 
 def check_pane(pane: Pane, what: str) -> None:
@@ -26,6 +56,46 @@ def check_pane(pane: Pane, what: str) -> None:
     if not all(0.0 <= v <= 1.0 for v in pane) or t + max(front, back) > 1.0:
         raise ValueError(f"{what}: a glass layer needs 0 <= T, R <= 1 and T + R <= 1, got T = {t}, "
                          f"R front = {front}, R back = {back}")
+
+
+def _band_weights(points: tuple[tuple[str, float], ...], shgc: float) -> dict[str, float]:
+    """Families A..J, weighted, of one band's curve at an SHGC."""
+    xs = [x for _, x in points]
+    out: dict[str, float] = {}
+    for k, (name, _) in enumerate(points):
+        w = float(np.interp(shgc, xs, np.eye(len(points))[k]))
+        for family, share in _BLENDS.get(name, {name: 1.0}).items():
+            out[family] = out.get(family, 0.0) + w * share
+    return out
+
+
+def family_weights(u_value: float, shgc: float) -> dict[str, float]:
+    """The simple window model's families A..J, weighted (summing to 1), of a simple glazing system of U-factor
+    (W/m2K) and SHGC."""
+    position = float(np.interp(u_value, [u for u, _ in _BANDS], np.arange(len(_BANDS))))
+    low = int(np.floor(position))
+    high = min(low + 1, len(_BANDS) - 1)
+    weights: dict[str, float] = {}
+    for index, share in ((low, 1.0 - (position - low)), (high, position - low)):
+        for family, w in _band_weights(_BANDS[index][1], shgc).items():
+            weights[family] = weights.get(family, 0.0) + share * w
+    return weights
+
+
+def simple_curves(simple: Simple, cos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The simple window model's (transmittance, reflectance) curves, relative to normal incidence, of a simple
+    glazing system (U W/m2K, SHGC) at cos theta: 1 and 0 at normal incidence, 0 and 1 at grazing."""
+    c = np.asarray(cos, dtype=float)
+    powers = np.stack([c ** k for k in range(5)])
+    t_curve = np.zeros_like(c)
+    r_curve = np.zeros_like(c)
+    for family, w in family_weights(*simple).items():
+        t_family = np.tensordot(np.array((0.0, *_TRANSMITTANCE[family])), powers, axes=1)
+        t_curve += w * t_family
+        r_curve += w * (np.tensordot(np.array(_REFLECTANCE[family]), powers, axes=1) - t_family)
+    # The families' fits miss 1 and 0 at normal incidence by up to 0.02: the layer's own values hold there.
+    normal = c >= 1.0
+    return np.where(normal, 1.0, t_curve), np.where(normal, 0.0, r_curve)
 
 
 def _faces(t_normal: float, r_normal: float) -> tuple[float, float]:
@@ -61,16 +131,35 @@ def _side(t_normal: float, r_normal: float, cos: np.ndarray) -> tuple[np.ndarray
     return 0.5 * (ts + tp), 0.5 * (rs + rp)
 
 
-def optics(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _simple_layer(panes: tuple[Pane, ...], simple: Simple, cos: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`optics` of a simple glazing system's one equivalent layer: its normal values along the model's curves."""
+    if len(panes) != 1:
+        raise ValueError(f"a simple glazing system is one equivalent layer, got {len(panes)} layers")
+    t0, r0, _ = panes[0]
+    t_curve, r_curve = simple_curves(simple, cos)
+    t = np.clip(t0 * t_curve, 0.0, 1.0)
+    r = np.clip(r0 * (1.0 - r_curve) + r_curve, 0.0, 1.0 - t)
+    return t, r, (1.0 - t - r)[None]
+
+
+def optics(panes: tuple[Pane, ...], aoi: np.ndarray | float, simple: Simple | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(transmittance, reflectance, absorptance per layer (layers, ...)) of glass layers, outside first, for
-    light from outside at incidence aoi (degrees, >= 90: none), every inter-reflection between them counted.
+    light from outside at incidence aoi (degrees, >= 90: none), every inter-reflection between them counted;
+    simple: the (U, SHGC) of a simple glazing system whose equivalent layer `panes` is (the model's curves).
 
     In gap k (0 outside, N inside) light runs inward, f_k, and outward, b_k, with f_0 = 1 and b_N = 0; layer i
     passes f_i = T_i f_(i-1) + Rb_i b_i and b_(i-1) = Rf_i f_(i-1) + T_i b_i, and absorbs the rest of what meets it.
     """
     cos = np.cos(np.radians(np.clip(np.asarray(aoi, dtype=float), 0.0, 90.0)))
+    lit = cos > 1e-9  # 90 degrees: no light, whatever cos's rounding
+    if simple is not None:
+        return _simple_layer(panes, simple, np.where(lit, cos, 0.0))
     n = len(panes)
-    sides = [(_side(t, front, cos), _side(t, back, cos)) for t, front, back in panes]
+    # Fresnel's faces reflect all at grazing incidence, where the layers' system has no solution: masked below.
+    cos_lit = np.maximum(cos, 1e-6)
+    sides = [(_side(t, front, cos_lit), _side(t, back, cos_lit)) for t, front, back in panes]
     matrix = np.zeros(cos.shape + (2 * n, 2 * n))
     rhs = np.zeros(cos.shape + (2 * n,))
     for i, ((t, r_front), (_, r_back)) in enumerate(sides, start=1):
@@ -91,18 +180,17 @@ def optics(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> tuple[np.ndarray
     outward = np.concatenate([x[..., n:], np.zeros(cos.shape + (1,))], axis=-1)  # b_0 .. b_N
     absorbed = np.stack([(1.0 - t - r_front) * inward[..., i] + (1.0 - t - r_back) * outward[..., i + 1]
                          for i, ((t, r_front), (_, r_back)) in enumerate(sides)])
-    lit = cos > 0.0
     return np.where(lit, inward[..., n], 0.0), np.where(lit, outward[..., 0], 1.0), np.where(lit, absorbed, 0.0)
 
 
-def transmittance(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> np.ndarray:
+def transmittance(panes: tuple[Pane, ...], aoi: np.ndarray | float, simple: Simple | None = None) -> np.ndarray:
     """Solar transmittance of glass layers (outside first) at incidence aoi (degrees, >= 90: none)."""
-    return optics(panes, aoi)[0]
+    return optics(panes, aoi, simple)[0]
 
 
-def absorptance(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> np.ndarray:
+def absorptance(panes: tuple[Pane, ...], aoi: np.ndarray | float, simple: Simple | None = None) -> np.ndarray:
     """Solar absorptance of each glass layer (outside first; shape (layers, ...)) at incidence aoi (degrees)."""
-    return optics(panes, aoi)[2]
+    return optics(panes, aoi, simple)[2]
 
 
 def _relative(values: np.ndarray, normal: float) -> np.ndarray:
@@ -110,11 +198,13 @@ def _relative(values: np.ndarray, normal: float) -> np.ndarray:
     return values / normal if normal > 0.0 else np.ones_like(values)
 
 
-def relative_transmittance(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> np.ndarray:
+def relative_transmittance(panes: tuple[Pane, ...], aoi: np.ndarray | float, simple: Simple | None = None
+                           ) -> np.ndarray:
     """Transmittance at incidence aoi (degrees) over that at normal incidence."""
-    return _relative(transmittance(panes, aoi), float(transmittance(panes, 0.0)))
+    return _relative(transmittance(panes, aoi, simple), float(transmittance(panes, 0.0, simple)))
 
 
-def relative_absorptance(panes: tuple[Pane, ...], aoi: np.ndarray | float) -> np.ndarray:
+def relative_absorptance(panes: tuple[Pane, ...], aoi: np.ndarray | float, simple: Simple | None = None
+                         ) -> np.ndarray:
     """The layers' summed absorptance at incidence aoi (degrees) over that at normal incidence."""
-    return _relative(absorptance(panes, aoi).sum(axis=0), float(absorptance(panes, 0.0).sum()))
+    return _relative(absorptance(panes, aoi, simple).sum(axis=0), float(absorptance(panes, 0.0, simple).sum()))
