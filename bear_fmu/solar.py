@@ -71,18 +71,22 @@ def window_iam(panes: int, glass: tuple[Pane, ...], part: str = "", simple: Simp
     return lambda aoi: pane_iam(aoi, panes)
 
 
-def _beam(zenith: np.ndarray, sun_azimuth: np.ndarray, azimuth: float, tilt: float,
-          iam: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
-    """Hour-mean beam factor cos+(theta) [x iam(theta) for glazing] of one orientation, shape (n_hours,)."""
+def _incidence(zenith: np.ndarray, sun_azimuth: np.ndarray, azimuth: float, tilt: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(cos+(theta), theta in degrees, at most 90) of one orientation at the sub-hour sun positions: the beam
+    factor (zero while the sun is below the horizon) and the incidence an angular transmittance takes."""
     import pvlib
 
     # pvlib's own beam term (DNI = 1 W/m2): max(cos aoi, 0).
     cos = pvlib.irradiance.beam_component(tilt, azimuth, zenith, sun_azimuth, 1.0)
-    factor = np.where(zenith < 90.0, cos, 0.0)
-    if iam is not None:
-        aoi = pvlib.irradiance.aoi(tilt, azimuth, zenith, sun_azimuth)
-        factor = factor * iam(np.minimum(aoi, 90.0))
-    return factor.mean(axis=1)
+    aoi = np.minimum(pvlib.irradiance.aoi(tilt, azimuth, zenith, sun_azimuth), 90.0)
+    return np.where(zenith < 90.0, cos, 0.0), aoi
+
+
+def _beam(incidence: tuple[np.ndarray, np.ndarray], iam: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
+    """Hour-mean beam factor cos+(theta) [x iam(theta) for glazing] of `_incidence`'s, shape (n_hours,)."""
+    factor, aoi = incidence
+    return (factor if iam is None else factor * iam(aoi)).mean(axis=1)
 
 
 @dataclass(frozen=True)
@@ -170,6 +174,10 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
     zenith, sun_az = _sun(latitude, longitude, time_zone, n_hours)
     light = _sky_light(zenith, sun_az, dni, dhi)
     window_keys = [window_key(k) for k in window_keys]  # unshaded, layers unknown: no fourth item on
+    # Groups of one orientation (a window's transmitted and absorbed light, a wall and its windows) share the sun's
+    # incidence, and of one shading too their sky: each computed once.
+    incidences: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
+    skies: dict[tuple[float, float, str], np.ndarray] = {}
 
     def table(keys: list[tuple], iam_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         beam = np.zeros((n_hours, len(keys)))
@@ -179,10 +187,14 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
             azimuth, tilt, iam = float(key[0]), float(key[1]), iam_of(key)
             shade = key[3] if len(key) > 3 else ""
             lit = np.asarray(sunlit[shade], dtype=float)[:n_hours] if shade else None
-            beam[:, g] = _beam(zenith, sun_az, azimuth, tilt, iam) * (1.0 if lit is None else lit)
+            if (azimuth, tilt) not in incidences:
+                incidences[azimuth, tilt] = _incidence(zenith, sun_az, azimuth, tilt)
+            beam[:, g] = _beam(incidences[azimuth, tilt], iam) * (1.0 if lit is None else lit)
             sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, iam)
-            shading = (sky_shading or {}).get(shade) if shade else None
-            sky[:, g] = _sky(light, azimuth, tilt, shading, lit) * sky_iam
+            if (azimuth, tilt, shade) not in skies:
+                shading = (sky_shading or {}).get(shade) if shade else None
+                skies[azimuth, tilt, shade] = _sky(light, azimuth, tilt, shading, lit)
+            sky[:, g] = skies[azimuth, tilt, shade] * sky_iam
         return beam, sky, ground
 
     ob, osky, ognd = table(list(opaque_keys), lambda key: None)

@@ -169,8 +169,7 @@ def _window_constructions(lines: list[str], glazing: dict[str, Simple | None] | 
     glazing = glazing or {}
     tag, glass_tag = "WindowConstruction", "WindowMaterial:Glazing"
     names = _header(lines, tag)
-    glass_names = [n.strip() for n in _header(lines, glass_tag)] if any(
-        line.startswith(f"! <{glass_tag}>") for line in lines) else []
+    glass_names = _header(lines, glass_tag) if any(line.startswith(f"! <{glass_tag}>") for line in lines) else []
     out: dict[str, dict[str, Any]] = {}
     current: dict[str, Any] | None = None
     for line in lines:

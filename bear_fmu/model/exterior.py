@@ -17,11 +17,16 @@ ROUGHNESS = {"veryrough": 2.17, "rough": 1.67, "mediumrough": 1.52, "mediumsmoot
              "verysmooth": 1.0}
 
 
+def area_vector(points: np.ndarray) -> np.ndarray:
+    """A planar polygon's area (m2) times its unit normal, out of the face its vertices (k, 3) run
+    counter-clockwise around: half the sum of p_i x p_(i+1) (Newell's)."""
+    return 0.5 * np.cross(points, np.roll(points, -1, axis=0)).sum(axis=0)
+
+
 def polygon(points: np.ndarray) -> tuple[float, float]:
     """Area (m2) and perimeter (m) of a planar polygon, vertices (k, 3) in order."""
     following = np.roll(points, -1, axis=0)
-    area = 0.5 * float(np.linalg.norm(np.cross(points, following).sum(axis=0)))
-    return area, float(np.linalg.norm(following - points, axis=1).sum())
+    return float(np.linalg.norm(area_vector(points))), float(np.linalg.norm(following - points, axis=1).sum())
 
 
 def tarp_forced(roughness: float, perimeter: float, area: float) -> float:

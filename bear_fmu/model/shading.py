@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .exterior import area_vector
+
 ALTITUDES = 12  # sky bands of 7.5 degrees
 AZIMUTHS = 48  # directions a band, 7.5 degrees apart
 POINTS = 8  # sample points along each side of a window
@@ -34,11 +36,8 @@ class SkyShading:
 
 
 def _normal(polygon: np.ndarray) -> np.ndarray:
-    """Unit normal of a planar polygon by Newell's method (out of a counter-clockwise face)."""
-    p, q = polygon, np.roll(polygon, -1, axis=0)
-    n = np.array([np.sum((p[:, 1] - q[:, 1]) * (p[:, 2] + q[:, 2])),
-                  np.sum((p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0])),
-                  np.sum((p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1]))])
+    """Unit normal of a planar polygon (out of a counter-clockwise face)."""
+    n = area_vector(polygon)
     length = np.linalg.norm(n)
     if length == 0.0:
         raise ValueError(f"a polygon of no area: {polygon.tolist()}")
