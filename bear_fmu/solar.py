@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from bear_fmu.model.envelope import ABSORBED, window_key
+from bear_fmu.model.envelope import ABSORBED, opaque_key, window_key
 from bear_fmu.model.gains import SolarGeometry
 from bear_fmu.model.glazing import Pane, Simple, relative_absorptance, relative_transmittance
 from bear_fmu.model.shading import SkyShading
@@ -89,6 +89,42 @@ def _beam(incidence: tuple[np.ndarray, np.ndarray], iam: Callable[[np.ndarray], 
     return (factor if iam is None else factor * iam(aoi)).mean(axis=1)
 
 
+def _lit_share(factor: np.ndarray, sunlit: np.ndarray) -> np.ndarray:
+    """EnergyPlus's hourly sunlit fraction of a face (hourly means of its timesteps') over the part of each hour
+    its sun is up and in front of it by `_incidence`'s factor: the hour's mean counts the rest as unlit, which the
+    sub-hour beam factor leaves out already (1 where the sun never faces it)."""
+    share = (factor > 0.0).mean(axis=1)
+    lit = np.asarray(sunlit, dtype=float)[:len(share)]
+    return np.where(share > 0.0, np.minimum(lit / np.where(share > 0.0, share, 1.0), 1.0), 1.0)
+
+
+# An hour whose sun is this far in front of a face (cos of incidence) and this high (degrees) at every sub-hour
+# point: clear of sunrise and sunset, where the two suns' timing differs.
+CLEAR_COS, CLEAR_ALTITUDE = 0.1, 10.0
+SHADED_BELOW = 0.99  # EnergyPlus's sunlit fraction in such an hour below which something shades the face
+
+
+def shaded_faces(latitude: float, longitude: float, time_zone: float,
+                 faces: dict[str, tuple[float, float, np.ndarray]]) -> set[str]:
+    """The faces (name -> azimuth, tilt, EnergyPlus's hourly sunlit fraction) that something shades: sunlit below
+    SHADED_BELOW in an hour whose sun faces them by CLEAR_COS or more and stands CLEAR_ALTITUDE or higher
+    throughout (a face that nothing shades is then lit whole: EnergyPlus's fraction is 1)."""
+    if not faces:
+        return set()
+    n_hours = min(len(f) for _, _, f in faces.values())
+    zenith, sun_az = _sun(latitude, longitude, time_zone, n_hours)
+    high = zenith.max(axis=1) <= 90.0 - CLEAR_ALTITUDE
+    clear: dict[tuple[float, float], np.ndarray] = {}
+    shaded = set()
+    for name, (azimuth, tilt, sunlit) in faces.items():
+        if (azimuth, tilt) not in clear:
+            clear[azimuth, tilt] = high & (_incidence(zenith, sun_az, azimuth, tilt)[0].min(axis=1) >= CLEAR_COS)
+        hours = clear[azimuth, tilt]
+        if hours.any() and float(np.min(np.asarray(sunlit, dtype=float)[:n_hours][hours])) < SHADED_BELOW:
+            shaded.add(name)
+    return shaded
+
+
 @dataclass(frozen=True)
 class SkyLight:
     """The hours' diffuse and direct light (W/m2) and the sun's per sub-hour point, for Perez's sky."""
@@ -118,7 +154,7 @@ def _sky(light: SkyLight, azimuth: float, tilt: float, shading: SkyShading | Non
          sunlit: np.ndarray | None = None) -> np.ndarray:
     """Hour-mean sky diffuse per W/m2 of DHI on one orientation under Perez's sky, shape (n_hours,).
 
-    shading and sunlit (hourly): a shaded window's, which scale Perez's parts apart as EnergyPlus does: the
+    shading and sunlit (hourly): a shading group's, which scale Perez's parts apart as EnergyPlus does: the
     isotropic sky by shading.isotropic, the horizon band by shading.horizon, the circumsolar light by sunlit.
     """
     import pvlib
@@ -158,16 +194,17 @@ def _hemispherical(tilt: float, ground_reflectance: float, iam: Callable[[np.nda
 
 
 def solar_geometry(latitude: float, longitude: float, time_zone: float,
-                   opaque_keys: list[tuple[float, float]], window_keys: list[tuple], dni: np.ndarray,
+                   opaque_keys: list[tuple], window_keys: list[tuple], dni: np.ndarray,
                    dhi: np.ndarray, ground_reflectance: float = 0.2, n_hours: int = 8760,
                    sunlit: dict[str, np.ndarray] | None = None,
                    sky_shading: dict[str, SkyShading] | None = None) -> SolarGeometry:
     """The hourly geometry of the given orientation groups at a site (degrees north/east, time zone in h).
 
     dni, dhi: the weather file's hourly direct normal and diffuse horizontal light (W/m2, row k the hour [k, k+1)),
-    which shape Perez's sky. sunlit: per shaded window (a window key's fourth item) its hourly sunlit fraction,
-    EnergyPlus's shading of the model's shading surfaces, scaling its beam factor and its sky's circumsolar part;
-    sky_shading: per shaded window, the shares of its isotropic sky and horizon band the shading leaves it (`_sky`).
+    which shape Perez's sky. sunlit: per shading group (a window key's fourth item, an opaque key's third) its
+    hourly sunlit fraction, EnergyPlus's shadows of the building itself and of its shading surfaces, scaling the
+    beam factor and the sky's circumsolar part over the part of each hour the sun faces the group (`_lit_share`);
+    sky_shading: per shading group, the shares of its isotropic sky and horizon band the shading leaves it (`_sky`).
     """
     if min(len(dni), len(dhi)) < n_hours:
         raise ValueError(f"the sky needs {n_hours} hours of DNI and DHI, got {len(dni)} and {len(dhi)}")
@@ -179,16 +216,15 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
     incidences: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
     skies: dict[tuple[float, float, str], np.ndarray] = {}
 
-    def table(keys: list[tuple], iam_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def table(keys: list[tuple], iam_of, shade_of) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         beam = np.zeros((n_hours, len(keys)))
         sky = np.zeros((n_hours, len(keys)))
         ground = np.zeros(len(keys))
         for g, key in enumerate(keys):
-            azimuth, tilt, iam = float(key[0]), float(key[1]), iam_of(key)
-            shade = key[3] if len(key) > 3 else ""
-            lit = np.asarray(sunlit[shade], dtype=float)[:n_hours] if shade else None
+            azimuth, tilt, iam, shade = float(key[0]), float(key[1]), iam_of(key), shade_of(key)
             if (azimuth, tilt) not in incidences:
                 incidences[azimuth, tilt] = _incidence(zenith, sun_az, azimuth, tilt)
+            lit = _lit_share(incidences[azimuth, tilt][0], sunlit[shade]) if shade else None
             beam[:, g] = _beam(incidences[azimuth, tilt], iam) * (1.0 if lit is None else lit)
             sky_iam, ground[g] = _hemispherical(tilt, ground_reflectance, iam)
             if (azimuth, tilt, shade) not in skies:
@@ -197,9 +233,10 @@ def solar_geometry(latitude: float, longitude: float, time_zone: float,
             sky[:, g] = skies[azimuth, tilt, shade] * sky_iam
         return beam, sky, ground
 
-    ob, osky, ognd = table(list(opaque_keys), lambda key: None)
-    wb, wsky, wgnd = table(window_keys, lambda key: window_iam(key[2], key[4], key[5], key[6]))
+    opaque_keys = [opaque_key(k) for k in opaque_keys]
+    ob, osky, ognd = table(opaque_keys, lambda key: None, lambda key: key[2])
+    wb, wsky, wgnd = table(window_keys, lambda key: window_iam(key[2], key[4], key[5], key[6]), lambda key: key[3])
     return SolarGeometry(
-        opaque_keys=tuple((float(a), float(t)) for a, t in opaque_keys), opaque_beam=ob, opaque_sky=osky,
+        opaque_keys=tuple(opaque_keys), opaque_beam=ob, opaque_sky=osky,
         opaque_ground=ognd, window_keys=tuple(window_keys),
         window_beam=wb, window_sky=wsky, window_ground=wgnd)

@@ -181,19 +181,20 @@ def test_a_face_without_wind_has_still_air(denver: Path) -> None:
 
 
 def test_overhang_shades_the_windows(denver: Path) -> None:
-    """Case 610's overhang: EnergyPlus's sunlit fraction scales the windows' beam, the overhang's geometry their
-    sky, also their long-wave view of it (EnergyPlus's eio: 0.40 of the window's 0.50); annual heating and cooling
-    within 10 %, and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within 5 % of
-    EnergyPlus's."""
+    """Case 610's overhang: EnergyPlus's sunlit fraction scales the beam of the windows and of the wall under it
+    (one group each: the zone's shaded faces of a kind and orientation share one), the overhang's geometry their
+    sky, also the windows' long-wave view of it (EnergyPlus's eio: 0.40 of the window's 0.50); annual heating and
+    cooling within 10 %, and the overhang's own effect, 610's cooling as a share of 600's (no overhang), within
+    5 % of EnergyPlus's."""
     import run  # validation/ashrae140/run.py
 
     from bear_fmu.energyplus.envelope import load_envelope_building
 
     spec = load_envelope_building(str(run.model_path("610")), str(denver), progress=False)
     keys = spec.extra["solar"]["window_keys"]
-    # A solar group each, for the light its panes pass and the light they absorb.
-    assert [(k[3], k[5]) for k in keys] == [(w, part) for w in ("ZONE SOUTH WINDOW 1", "ZONE SOUTH WINDOW 2")
-                                           for part in ("", "absorbed")]
+    # One shading group for the two south windows, for the light their panes pass and the light they absorb.
+    assert [(k[3], k[5]) for k in keys] == [("window ZONE 180 90", part) for part in ("", "absorbed")]
+    assert [k[2] for k in spec.extra["solar"]["opaque_keys"] if k[:2] == [180.0, 90.0]] == ["opaque ZONE 180 90"]
     assert [w["sky_view"] for w in spec.extra["envelope"]["windows"]] == pytest.approx([0.40, 0.40], abs=0.005)
     rows = {r["metric"]: r for r in run.case_rows("610", ("envelope",), "c")}
     for load in ("heating_MWh", "cooling_MWh"):

@@ -123,11 +123,11 @@ def test_shaded_windows_see_the_sky_energyplus_leaves_them(shared_dir: Path, tmp
     out = run_energyplus(tmp_path / "box.epJSON", epw, tmp_path / "run", progress=False)
     eio = (out / "eplusout.eio").read_text()
     polygons, shades = shading_geometry(eio)
-    windows = sorted(polygons)
-    assert len(windows) == 2 and shades
     lines = eio.splitlines()
     names = _header(lines, "HeatTransfer Surface")
     records = {f[1]: dict(zip(names, f[1:])) for f in map(_fields, lines) if f[0] == "HeatTransfer Surface"}
+    windows = sorted(w for w in polygons if records[w]["Surface Class"] == "Window")
+    assert len(windows) == 2 and len(polygons) > 2 and shades  # the box's sun-exposed walls and roof too
     skies = {w: sky_shading(polygons[w], shades) for w in windows}
     for w in windows:
         theirs = float(records[w]["ViewFactorToSky-IR"]) / float(records[w]["ViewFactorToSky"])
@@ -161,3 +161,80 @@ def test_glazing_transmits_less_at_grazing_incidence():
     assert ratio[december_noon, 1] > 0.95
     assert ratio[JUNE_21_NOON, 1] < 0.7
     assert 0.0 < geo.window_sky[0, 1] < geo.window_sky[0, 0] < geo.opaque_sky[0, 0]
+
+
+def test_a_face_is_shaded_where_energyplus_shades_it_in_a_clear_hour_and_lit_over_the_sun_s_share():
+    """The sunlit fraction of an hour counts the part the sun faces the face (the sub-hour beam leaves the rest
+    out already); a face is shaded where the fraction falls in an hour the sun faces it high and square."""
+    from bear_fmu.solar import _incidence, _lit_share, _sun, shaded_faces
+
+    zenith, sun_az = _sun(*DENVER, HOURS)
+    factor = _incidence(zenith, sun_az, *SOUTH_WALL)[0]
+    facing = (factor > 0.0).mean(axis=1)  # EnergyPlus's hourly mean of a face nothing shades
+    assert _lit_share(factor, facing) == pytest.approx(1.0)
+    sunrise = np.flatnonzero((facing > 0.0) & (facing < 1.0))[0]
+    half = np.where(np.arange(HOURS) == sunrise, 0.5 * facing, facing)  # half of what it saw of the sun, shaded
+    assert _lit_share(factor, half)[sunrise] == pytest.approx(0.5)
+    noon_shadow = np.where(np.arange(HOURS) == JUNE_21_NOON + 24 * 170, 0.6, facing)  # a December noon
+    assert shaded_faces(*DENVER, {"lit": (*SOUTH_WALL, facing), "half at sunrise": (*SOUTH_WALL, half),
+                                  "noon shadow": (*SOUTH_WALL, noon_shadow)}) == {"noon shadow"}
+
+
+def test_the_building_shades_its_own_walls_and_windows_as_in_energyplus(shared_dir: Path, tmp_path: Path,
+                                                                         module_cache) -> None:
+    """OfficeSmall (its attic's eaves shade the walls and windows below) in Tucson: a year of beam light on each
+    facade's walls and through its windows, ours against EnergyPlus's, within 5 % (measured: walls south -0.1 %,
+    east -2.2 %, north -4.1 %, west +0.9 %; windows +0.5, -1.1, -4.5, +0.3 %; the north facade sees least of the
+    sun), where the same faces unshaded get 8 to 60 % more than EnergyPlus's (walls 28 to 60 %, windows 8 to 21 %)."""
+    from bear_fmu.energyplus.envelope import load_envelope_building
+    from bear_fmu.energyplus.envelope_run import run_model
+    from bear_fmu.energyplus.ground import resolve_ground
+    from bear_fmu.energyplus.prototypes import prototype_path
+    from bear_fmu.energyplus.protocols import read_output
+    from bear_fmu.energyplus.runner import load_model, run_energyplus, save_epjson
+    from bear_fmu.model.envelope import EnvelopeData, window_group
+    from bear_fmu.model.gains import SolarGeometry
+    from bear_fmu.weather import read_epw, resolve_weather
+
+    names = {"wall": "Surface Outside Face Incident Beam Solar Radiation Rate per Area",
+             "window": "Surface Window Transmitted Beam Solar Radiation Rate"}
+    epw = resolve_weather("Hot_Dry").path
+    # the free-floating year the envelope data come from, with EnergyPlus's light on each face reported
+    model = run_model(load_model(prototype_path("OfficeSmall"), tmp_path / "convert"), "free-float",
+                      resolve_ground("OfficeSmall", read_epw(epw))[0], "01-01:12-31", [])
+    model["Output:Variable"] = {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
+                                for v in names.values()}
+    table = read_output(run_energyplus(save_epjson(model, tmp_path / "run" / "in.epJSON"), epw, tmp_path / "run",
+                                       progress=False) / "eplusout.csv")
+
+    def year(variable: str, key: str) -> float:  # Wh (per m2 for a wall): the hours' sum
+        return float(np.nansum(table[(variable, key)].to_numpy(dtype=float)))
+
+    spec = load_envelope_building("OfficeSmall", "Hot_Dry", progress=False)
+    envelope = EnvelopeData.from_dict(spec.extra["envelope"])
+    solar = SolarGeometry.from_dict(spec.extra["solar"])
+    weather = read_epw(epw).data
+    dni = weather["dni"].to_numpy()[:HOURS]
+    bare_key = {window_group(w): window_group(w)[:3] + ("",) + window_group(w)[4:] for w in envelope.windows}
+    unshaded = solar_geometry(*(spec.extra["site"][k] for k in ("latitude", "longitude", "time_zone")),
+                              [(az, tilt) for az, tilt, _ in solar.opaque_keys], sorted(set(bare_key.values())),
+                              dni, weather["dhi"].to_numpy()[:HOURS])
+    # A zone's faces of one kind and orientation share a group (its sunlit fraction their area-weighted mean).
+    walls = [e for e in envelope.elements if e.kind == "exterior" and e.position == "wall"]
+    assert len(walls) > 4 and all(e.shading for e in walls) and all(w.shading for w in envelope.windows)
+    for group in sorted({e.shading for e in walls}):
+        faces = [e for e in walls if e.shading == group]
+        g = list(solar.opaque_keys).index((round(faces[0].azimuth, 1), round(faces[0].tilt, 1), group))
+        ours, bare = (sum(e.area for e in faces) * dni @ geo.opaque_beam[:, g] for geo in (solar, unshaded))
+        theirs = sum(e.area * year(names["wall"], e.name) for e in faces)
+        assert ours == pytest.approx(theirs, rel=0.05), group
+        assert bare > 1.05 * theirs, group
+    for group in sorted({w.shading for w in envelope.windows}):
+        faces = [w for w in envelope.windows if w.shading == group]
+        ours = sum(w.area * w.transmittance * dni @ solar.window_beam[:, list(solar.window_keys).index(
+            window_group(w))] for w in faces)
+        bare = sum(w.area * w.transmittance * dni @ unshaded.window_beam[:, list(unshaded.window_keys).index(
+            bare_key[window_group(w)])] for w in faces)
+        theirs = sum(year(names["window"], w.name) for w in faces)
+        assert ours == pytest.approx(theirs, rel=0.05), group
+        assert bare > 1.05 * theirs, group

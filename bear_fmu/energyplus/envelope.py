@@ -15,9 +15,10 @@ removed by `bear_fmu.energyplus.protocols`, or under ideal loads where EnergyPlu
 - from the zone-timestep outputs (eplusout.csv), averaged per hour: per zone the convective, long-wave
   radiant and visible heat of lights and equipment (zone totals minus the people's), occupant count and
   activity, infiltration mass flow; for the site, the long-wave sky deficit sigma (T_out^4 - T_sky^4);
-  where the model has shading surfaces, each window's sunlit fraction (its beam's and circumsolar light's
-  scale in the solar geometry) and, from the eio's vertices, the shares of its isotropic sky and horizon the
-  shading surfaces leave it (`bear_fmu.model.shading`; its sky diffuse, and its long-wave view of the sky);
+  each sun-exposed face's sunlit fraction, which for the faces the building itself or its shading surfaces
+  shade scales their beam and circumsolar light in the solar geometry, with, from the eio's vertices, the shares
+  of their isotropic sky and horizon the building's other faces and the shading surfaces leave them
+  (`shade_faces`, `bear_fmu.model.shading`; their sky diffuse, and their long-wave view of the sky);
 - from the model (epJSON), its ZoneVentilation:DesignFlowRate objects: design flow, coefficients and
   temperature limits, with the run's hourly schedule values, wind at the zone's height and outdoor air density.
 Spec-level results are cached like the building specs (per EnergyPlus version, model and weather file), the
@@ -43,7 +44,7 @@ import numpy as np
 
 from bear_fmu.cache import cache_key, get_or_build_json, sha256_file, source_digest
 from bear_fmu.energyplus.buildings import _resolve, is_table_report, load_building
-from bear_fmu.energyplus.envelope_run import (SCHEDULE_VALUE, SHADING_TYPES, SUNLIT, EnvelopeExtractionError,
+from bear_fmu.energyplus.envelope_run import (SCHEDULE_VALUE, SUNLIT, EnvelopeExtractionError,
                                              load_reports, run_year)
 from bear_fmu.energyplus.runner import EnergyPlusError, energyplus_version, load_model
 from bear_fmu.model.building import BuildingSpec
@@ -69,8 +70,8 @@ from bear_fmu.model.shading import SkyShading, sky_shading
 
 CACHE_NAMESPACE = "envelope"
 SITE_KEY = "site"
-SUNLIT_KEY = "sunlit"  # extract's hourly sunlit fractions of the shaded windows, for the solar geometry
-SKY_SHADING_KEY = "sky_shading"  # extract's isotropic and horizon sky shading ratios of the shaded windows
+SUNLIT_KEY = "sunlit"  # extract's hourly sunlit fractions of the shading groups, for the solar geometry
+SKY_SHADING_KEY = "sky_shading"  # extract's isotropic and horizon sky shading ratios of the shading groups
 RUN_KEY = "run"  # the EnergyPlus run the data came from: its protocol, and why it was not free-floating
 
 Source = Union[str, "os.PathLike[str]"]
@@ -242,19 +243,75 @@ def _polygon(fields: list[str], names: list[str], what: str) -> np.ndarray:
 
 
 def shading_geometry(eio_text: str) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
-    """The windows' polygons by name and the shading surfaces' polygons of an eio with vertices; EnergyPlus's
-    mirrored copies ('Mir-', its way of casting shadows from both faces) left out."""
+    """The sun-exposed faces' polygons by name (windows and opaque surfaces) and the shading surfaces' polygons of
+    an eio with vertices; EnergyPlus's mirrored copies ('Mir-', its way of casting shadows from both faces) left
+    out."""
     lines = eio_text.splitlines()
     surface_names = _header(lines, "HeatTransfer Surface")
     shading_names = _header(lines, "Shading Surface")
-    windows, shades = {}, []
+    exposure = surface_names.index("SunExposure") + 1
+    faces, shades = {}, []
     for line in lines:
         f = _fields(line)
-        if f[0] == "HeatTransfer Surface" and f[2].casefold() in _WINDOW_CLASSES:
-            windows[f[1].upper()] = _polygon(f, surface_names, f"window {f[1]}")
+        if f[0] == "HeatTransfer Surface" and f[exposure].casefold() == "sunexposed":
+            faces[f[1].upper()] = _polygon(f, surface_names, f"surface {f[1]}")
         elif f[0] == "Shading Surface" and not f[1].upper().startswith("MIR-"):
             shades.append(_polygon(f, shading_names, f"shading surface {f[1]}"))
-    return windows, shades
+    return faces, shades
+
+
+def _shading_group(face: Element | Window) -> str:
+    """The solar group a shaded face shares with its zone's faces of its kind and orientation."""
+    kind = "window" if isinstance(face, Window) else "opaque"
+    return f"{kind} {face.zone} {round(face.azimuth, 1):g} {round(face.tilt, 1):g}"
+
+
+def shade_faces(envelope: EnvelopeData, sunlit: dict[str, np.ndarray], eio_text: str, latitude: float,
+                longitude: float, time_zone: float
+                ) -> tuple[EnvelopeData, dict[str, list[float]], dict[str, tuple[float, float]]]:
+    """The envelope with its shaded faces in shading groups, and each group's hourly sunlit fraction and sky shares.
+
+    sunlit: EnergyPlus's hourly sunlit fraction of each sun-exposed face. A face is shaded where the building itself
+    or its shading surfaces cast a shadow on it (`solar.shaded_faces`); it shares a group with its zone's faces of
+    its kind and orientation (those merge into one face of the network), whose sunlit fraction and shares of the
+    isotropic sky and horizon (`shading.sky_shading`: the building's other sun-exposed surfaces and its shading
+    surfaces block the sky) are their area-weighted means, as the light they take in is their sum. A group's
+    faces see that share of the sky in the long-wave too.
+    """
+    from bear_fmu.solar import shaded_faces
+
+    faces: dict[str, Element | Window] = {e.name: e for e in envelope.elements if e.sunlit}
+    faces.update({w.name: w for w in envelope.windows})
+    series = {name: np.asarray(sunlit[name], dtype=float) for name in faces if name in sunlit}
+    shaded = shaded_faces(latitude, longitude, time_zone,
+                          {name: (faces[name].azimuth, faces[name].tilt, f) for name, f in series.items()})
+    if not shaded:
+        return envelope, {}, {}
+    polygons, shades = shading_geometry(eio_text)
+    blockers = {name: p for name, p in polygons.items() if not isinstance(faces.get(name), Window)}
+    groups = {_shading_group(faces[name]) for name in shaded}
+    members: dict[str, list[Element | Window]] = {}
+    for name in series:
+        if _shading_group(faces[name]) in groups:
+            members.setdefault(_shading_group(faces[name]), []).append(faces[name])
+    group_sunlit, group_sky = {}, {}
+    for group, items in sorted(members.items()):
+        area = np.array([f.area for f in items])
+        group_sunlit[group] = (area @ np.stack([series[f.name] for f in items]) / area.sum()).tolist()
+        skies = np.array([dataclasses.astuple(sky_shading(polygons[f.name], shades + [
+            p for name, p in blockers.items() if name != f.name])) if f.name in shaded else (1.0, 1.0)
+            for f in items])
+        group_sky[group] = tuple(float(v) for v in area @ skies / area.sum())
+
+    def shade(face):
+        group = _shading_group(face)
+        if face.name not in series or group not in group_sky:
+            return face
+        return dataclasses.replace(face, shading=group, sky_view=face.sky_view * group_sky[group][0])
+
+    envelope = dataclasses.replace(envelope, elements=tuple(shade(e) if e.sunlit else e for e in envelope.elements),
+                                   windows=tuple(shade(w) for w in envelope.windows))
+    return envelope, group_sunlit, group_sky
 
 
 def _position(tilt: float) -> str:
@@ -686,10 +743,10 @@ def _envelope(eio: str, spec: BuildingSpec, wind_speed: float, forced: dict[str,
 
 def extract(source: Source, weather: Path, ground12: list[float], *, progress: bool = True,
             spec: BuildingSpec | None = None, cache: bool = True) -> dict[str, Any]:
-    """Envelope, schedules, the shaded windows' hourly sunlit fractions and sky shading, and the run's protocol
-    (JSON-compatible: {"envelope": ..., "schedules": ..., "sunlit": {window: [8760 values]}, "sky_shading":
-    {window: [isotropic, horizon]} (`bear_fmu.model.shading.SkyShading`), "run": {"protocol", "fallback_reason"}})
-    of a model in a weather; the EnergyPlus run's reports cached (`envelope_run.load_reports`) if `cache`.
+    """Envelope, schedules, the shading groups' hourly sunlit fractions and sky shading (`shade_faces`), and the
+    run's protocol (JSON-compatible: {"envelope": ..., "schedules": ..., "sunlit": {group: [8760 values]},
+    "sky_shading": {group: [isotropic, horizon]} (`bear_fmu.model.shading.SkyShading`), "run": {"protocol",
+    "fallback_reason"}}) of a model in a weather; the EnergyPlus run's reports cached (`envelope_run.load_reports`) if `cache`.
 
     spec: the source's `load_building` spec, when the caller has it already.
     """
@@ -702,17 +759,10 @@ def extract(source: Source, weather: Path, ground12: list[float], *, progress: b
     hourly = reports.hourly
     envelope = _envelope(reports.eio, spec, float(np.mean(_site(hourly, "Site Wind Speed"))),
                          forced_convection(model), doe2_roughness(model), glazing_materials(model))
-    # The model's own shading surfaces: each window then a solar group of its own, its beam scaled by EnergyPlus's
-    # sunlit fraction, its sky diffuse and its long-wave view of the sky by the share of the sky they leave it.
-    sunlit = {w.name: hourly[SUNLIT][w.name].tolist() for w in envelope.windows if w.name in hourly.get(SUNLIT, {})}
-    skies = {}
-    if sunlit:
-        polygons, shades = shading_geometry(reports.eio)
-        skies = {name: dataclasses.astuple(sky_shading(polygons[name], shades)) for name in sunlit}
-    envelope = dataclasses.replace(envelope, windows=tuple(
-        dataclasses.replace(w, shading=w.name, sky_view=w.sky_view * skies[w.name][0]) if w.name in sunlit else w
-        for w in envelope.windows))
-    epw = read_epw(weather).data
+    site = read_epw(weather)
+    envelope, sunlit, skies = shade_faces(envelope, hourly.get(SUNLIT, {}), reports.eio, site.latitude,
+                                          site.longitude, site.time_zone)
+    epw = site.data
     schedules = schedules_from_outputs(hourly, envelope.zones, ventilation,
                                        wind=(epw["wind_speed"].to_numpy(), epw["wind_direction"].to_numpy()))
     return {ENVELOPE_KEY: envelope.to_dict(), SCHEDULES_KEY: schedules.to_dict(), SUNLIT_KEY: sunlit,

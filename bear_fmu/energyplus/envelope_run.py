@@ -4,7 +4,7 @@ The run is free-floating (HVAC removed, internal gains on). A building EnergyPlu
 data centre without its HVAC leaves EnergyPlus's temperature bounds) is run under ideal loads in its conditioned
 zones instead (`FALLBACK`): the envelope data take from the run only what does not depend on its zone
 temperatures (surfaces, constructions, the schedules of lights, equipment and occupants, infiltration flows
-without a temperature term, the sky, the windows' sunlit fractions), so either run gives the same data.
+without a temperature term, the sky, the faces' sunlit fractions), so either run gives the same data.
 
 The reports (eplusout.eio and the hourly means of the variables the envelope data need) are cached per
 EnergyPlus version, model, weather, ground temperatures and the code of this module and the protocols: an edit
@@ -43,12 +43,10 @@ VARIABLES = (
     "Zone Outdoor Air Wind Speed",
 )
 SCHEDULE_VALUE = "Schedule Value"
-SUNLIT = "Surface Outside Face Sunlit Fraction"  # requested where the model has shading surfaces
-# Shading surfaces: EnergyPlus's sunlit fraction of each window then scales its beam and circumsolar light (the
-# shares of its isotropic sky and horizon it still sees come from the surfaces' vertices, bear_fmu.model.shading).
-SHADING_TYPES = ("Shading:Site", "Shading:Site:Detailed", "Shading:Building", "Shading:Building:Detailed",
-                 "Shading:Zone:Detailed", "Shading:Overhang", "Shading:Overhang:Projection", "Shading:Fin",
-                 "Shading:Fin:Projection")
+SUNLIT = "Surface Outside Face Sunlit Fraction"
+# EnergyPlus's sunlit fraction of each sun-exposed face (its shadows of the building itself and of the shading
+# surfaces) scales the beam and circumsolar light of the faces something shades (the shares of their isotropic sky
+# and horizon they still see come from the surfaces' vertices, bear_fmu.model.shading).
 PROTOCOL = "free-float"
 FALLBACK = "ideal-loads"  # at the protocols' default 20 / 24 C, where EnergyPlus cannot float the building
 HOURS = 8760
@@ -101,14 +99,12 @@ def run_model(model: dict[str, Any], protocol: str, ground12: list[float], perio
     for name in schedules:
         run["Output:Variable"][f"BEAR SCHEDULE {name}"] = {"key_value": name, "variable_name": SCHEDULE_VALUE,
                                                            "reporting_frequency": "Timestep"}
-    if any(model.get(kind) for kind in SHADING_TYPES):
-        run["Output:Variable"]["BEAR SUNLIT"] = {"key_value": "*", "variable_name": SUNLIT,
-                                                 "reporting_frequency": "Timestep"}
+    run["Output:Variable"]["BEAR SUNLIT"] = {"key_value": "*", "variable_name": SUNLIT,
+                                             "reporting_frequency": "Timestep"}
     run["Output:Constructions"] = {"Output:Constructions 1": {"details_type_1": "Constructions",
                                                               "details_type_2": "Materials"}}
-    # Vertices where shading surfaces shade the windows' sky (`envelope.shading_geometry`).
-    report = "DetailsWithVertices" if any(model.get(kind) for kind in SHADING_TYPES) else "Details"
-    run["Output:Surfaces:List"] = {"Output:Surfaces:List 1": {"report_type": report}}
+    # Vertices: what shades a face's sky (`envelope.shading_geometry`).
+    run["Output:Surfaces:List"] = {"Output:Surfaces:List 1": {"report_type": "DetailsWithVertices"}}
     # The protocol writes the CSV alone; the eio (surfaces, constructions) and the table report are needed too.
     run["OutputControl:Files"]["OutputControl:Files 1"].update(output_eio="Yes", output_tabular="Yes")
     run["Output:Table:SummaryReports"] = {"Output:Table:SummaryReports 1": {"reports": [

@@ -204,7 +204,9 @@ class Element:
     face: emissivity_in, solar_absorptance_in. An inter-zone element's outside face is the other zone's inside face.
     outside_resistance: the exterior film in m2K/W (exterior elements), the state matrix's; forced_film: TARP's
     forced-convection factor of the outside face, 2.537 R_f sqrt(P v_z / (A v_met)) in W/m2K per sqrt(m/s) of the
-    station's wind (None: the film stays at outside_resistance), see `forced_convection`.
+    station's wind (None: the film stays at outside_resistance), see `forced_convection`. shading: where the
+    building itself or its shading surfaces shade it, the name of its shading group (with its zone's faces of its
+    kind and orientation), whose hourly sunlit fraction the solar geometry takes (a solar group of its own).
     """
 
     name: str
@@ -224,6 +226,7 @@ class Element:
     solar_absorptance_in: float = 0.7
     outside_resistance: float = R_SE
     forced_film: float | None = None
+    shading: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in ELEMENT_KINDS:
@@ -259,8 +262,7 @@ class Window:
     model's; glass empty (its layers unknown): the angular transmittance of `panes` clear panes
     (bear_fmu.solar.pane_iam); azimuth/tilt in degrees;
     outside_resistance: the exterior film at the site in m2K/W (forced_film as for `Element`). The glazing's own
-    resistance, face to face, is 1/U less the rating's films (`rated_films`). shading: where the model's shading
-    surfaces shade it, the name of its hourly sunlit fraction in the solar geometry (a solar group of its own).
+    resistance, face to face, is 1/U less the rating's films (`rated_films`). shading: as for `Element`.
     """
 
     name: str
@@ -465,7 +467,7 @@ def _merge_key(e: Element) -> tuple:
     orient = (round(e.azimuth, 1), round(e.tilt, 1)) if (e.sunlit or e.kind == "exterior") else ()
     return (e.kind, e.zone.casefold(), (e.other_zone or "").casefold(), e.layers, e.position, orient, e.sunlit,
             e.solar_absorptance, e.emissivity_out, round(e.sky_view, 2), e.emissivity_in, e.solar_absorptance_in,
-            round(e.outside_resistance, 4))
+            round(e.outside_resistance, 4), e.shading)
 
 
 def _lump(items: tuple, key: Callable[[Any], tuple]) -> list:
@@ -515,9 +517,22 @@ def window_groups(windows: tuple[Window, ...]) -> list[WindowKey]:
     return sorted({window_group(w, part) for w in windows for part in ("", ABSORBED)})
 
 
-def opaque_groups(elements: tuple[Element, ...]) -> list[tuple[float, float]]:
-    """Distinct (azimuth, tilt) of the sunlit opaque elements: one incident irradiance series each."""
-    return sorted({(round(e.azimuth, 1), round(e.tilt, 1)) for e in elements if e.sunlit})
+OpaqueKey = tuple[float, float, str]  # azimuth, tilt, shading
+
+
+def opaque_group(e: Element) -> OpaqueKey:
+    """A sunlit opaque element's solar group: its orientation and shading."""
+    return (round(e.azimuth, 1), round(e.tilt, 1), e.shading)
+
+
+def opaque_key(key: tuple | list) -> OpaqueKey:
+    """An opaque group key from its items (JSON lists too); shading may be left off."""
+    return (float(key[0]), float(key[1]), str(key[2]) if len(key) > 2 else "")
+
+
+def opaque_groups(elements: tuple[Element, ...]) -> list[OpaqueKey]:
+    """Distinct (azimuth, tilt, shading) of the sunlit opaque elements: one incident irradiance series each."""
+    return sorted({opaque_group(e) for e in elements if e.sunlit})
 
 
 @dataclass(frozen=True)
@@ -588,7 +603,7 @@ class EnvelopeModel:
     zones: ZoneMaps
     solar: SolarMaps
     infiltration_mean: np.ndarray
-    opaque_groups: tuple[tuple[float, float], ...]
+    opaque_groups: tuple[OpaqueKey, ...]
     window_groups: tuple[WindowKey, ...]
     people_radiant_fraction: np.ndarray
     network: RCNetwork
@@ -811,7 +826,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
             continue
         col = unit[:, outside]
         if e.sunlit:
-            opaque[:, og.index((round(e.azimuth, 1), round(e.tilt, 1)))] += e.solar_absorptance * e.area * col
+            opaque[:, og.index(opaque_group(e))] += e.solar_absorptance * e.area * col
         sky -= sky_longwave_loss(e.sky_view, e.tilt, e.emissivity_out) * e.area * col
     wg = window_groups(data.windows)
     w_beam = np.zeros((n_all, len(wg)))

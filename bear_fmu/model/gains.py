@@ -46,8 +46,8 @@ from typing import Any
 import numpy as np
 from scipy import sparse
 
-from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, decode_array, encode_array, natural_convection,
-                       WindowKey, walton, window_key, windward_factor)
+from .envelope import (SIGMA, T_MEAN_K, EnvelopeModel, FilmMaps, OpaqueKey, decode_array, encode_array,
+                       natural_convection, opaque_key, WindowKey, walton, window_key, windward_factor)
 from .boundary import HOUR_S
 from .occupancy import sensible_heat_in_t
 from .step import _column
@@ -172,15 +172,15 @@ class Schedules:
 class SolarGeometry:
     """Hourly solar geometry of the orientation groups, row k for the hour [k, k+1) h (local standard time).
 
-    opaque: keys (azimuth, tilt), beam (n_h, groups) = hour-mean cos+ of the incidence angle, sky (n_h, groups) =
+    opaque: keys (azimuth, tilt, shading: `envelope.opaque_group`), beam (n_h, groups) = hour-mean cos+ of the
+    incidence angle (and a shading group's sunlit fraction), sky (n_h, groups) =
     the hour's plane-of-array sky diffuse per W/m2 of DHI (Perez's anisotropic sky, bear_fmu.solar), ground
     (groups,) = the isotropic view factor times the ground reflectance. windows: keys (azimuth, tilt, panes,
     shading, glass, part, simple: `envelope.window_group`), beam weighted by the angular transmittance (the absorbed
-    part: absorptance) (and a shaded window's sunlit fraction), sky and ground
-    by its hemispherical means.
+    part: absorptance) (and a shading group's sunlit fraction), sky and ground by its hemispherical means.
     """
 
-    opaque_keys: tuple[tuple[float, float], ...]
+    opaque_keys: tuple[OpaqueKey, ...]
     opaque_beam: np.ndarray
     opaque_sky: np.ndarray
     opaque_ground: np.ndarray
@@ -203,7 +203,7 @@ class SolarGeometry:
     def from_dict(cls, data: dict[str, Any]) -> "SolarGeometry":
         """Geometry from `to_dict` output."""
         return cls(
-            opaque_keys=tuple((float(a), float(t)) for a, t in data["opaque_keys"]),
+            opaque_keys=tuple(opaque_key(k) for k in data["opaque_keys"]),
             opaque_beam=decode_array(data["opaque_beam"]).reshape(-1, len(data["opaque_keys"])),
             opaque_sky=decode_array(data["opaque_sky"]).reshape(-1, len(data["opaque_keys"])),
             opaque_ground=np.asarray(data["opaque_ground"], dtype=float),
