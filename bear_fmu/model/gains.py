@@ -434,7 +434,7 @@ class EnvelopeGains:
             # (T_s^2 + T_a^2)(T_s + T_a) instead of the matrix's 4 eps sigma T^3 at 20 C.
             h[..., o] += self._forced[k] + self._film_eps * (t_k * t_k + a_k * a_k) * (t_k + a_k) - self._film_hr
         dg = self._film_area * (h - self._film_nominal)
-        s = dg / (1.0 + dg / self._film_g)
+        s = dg * self._film_g / (self._film_g + dg)  # dg / (1 + dg / G_f) in one division
         if self._film_zone.size:
             # Only the faces whose film conducts more than the matrix's settle with the air: a settle that took
             # conductance away too would amplify the step's start (1 / (G_a + sum s) with sum s near -G_a where
@@ -460,7 +460,8 @@ class EnvelopeGains:
         f_k = np.clip(t_f, *RADIANT_RANGE) + KELVIN
         s_k = np.clip(star0[..., self._films_air], *RADIANT_RANGE) + KELVIN
         dg = self._link_area * (self._link_eps * (f_k * f_k + s_k * s_k) * (f_k + s_k) - self._link_hr)
-        s = dg / (1.0 + dg / self._film_g[i])
+        g = self._film_g[i]
+        s = dg * g / (g + dg)
         star = (self._star_g * star0 + (s * t_f) @ self._film_zone) / (self._star_g + s @ self._film_zone)
         z[..., self._radiant] = s * (star[..., self._films_air] - t_f)
 

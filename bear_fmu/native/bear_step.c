@@ -197,13 +197,21 @@ static int open_csr(bear_model *md, const char *name, const char *what, int rows
     return 0;
 }
 
-/* Row r of a sparse matrix times x. */
+/* Row r of a sparse matrix times x, in four partial sums: one sum would wait on each addition's latency (a
+ * row's products are independent), which made these rows a third of an envelope step. */
 static double csr_row(const csr *a, int r, const double *x)
 {
-    double acc = 0.0;
-    for (int32_t e = a->indptr[r]; e < a->indptr[r + 1]; e++)
-        acc += a->data[e] * x[a->indices[e]];
-    return acc;
+    double acc0 = 0.0, acc1 = 0.0, acc2 = 0.0, acc3 = 0.0;
+    int32_t e = a->indptr[r], end = a->indptr[r + 1];
+    for (; e + 4 <= end; e += 4) {
+        acc0 += a->data[e] * x[a->indices[e]];
+        acc1 += a->data[e + 1] * x[a->indices[e + 1]];
+        acc2 += a->data[e + 2] * x[a->indices[e + 2]];
+        acc3 += a->data[e + 3] * x[a->indices[e + 3]];
+    }
+    for (; e < end; e++)
+        acc0 += a->data[e] * x[a->indices[e]];
+    return (acc0 + acc1) + (acc2 + acc3);
 }
 
 static int open_envelope(bear_model *md)
@@ -522,7 +530,7 @@ static void radiant_heat(bear_model *md, double *z)
         double f_k = clip(t_nodes[i], RADIANT_LO, RADIANT_HI) + KELVIN;
         double s_k = clip(star0[a], RADIANT_LO, RADIANT_HI) + KELVIN;
         double dg = md->link_area[i] * (md->link_eps[i] * (f_k * f_k + s_k * s_k) * (f_k + s_k) - md->link_hr[i]);
-        s[i] = dg / (1.0 + dg / md->film_g[i]);
+        s[i] = dg * md->film_g[i] / (md->film_g[i] + dg);
         num[a] += s[i] * t_nodes[i];
         den[a] += s[i];
     }
@@ -578,7 +586,7 @@ static void film_heat(bear_model *md, double *z, int k, const double *airflow)
                  - md->film_hr[o];
         }
         double dg = md->film_area[j] * (h - md->film_nominal[j]);
-        s[j] = dg / (1.0 + dg / md->film_g[j]);
+        s[j] = dg * md->film_g[j] / (md->film_g[j] + dg); /* dg / (1 + dg / G_f), one division */
     }
     double *films = z + md->off[BEAR_BLOCK_FILMS];
     if (n_in > 0) {
