@@ -170,3 +170,55 @@ def test_rllib_ppo_two_iterations_then_evaluate(cluster, shared_dir: Path) -> No
     assert np.all(np.abs(commands) <= 1.0) and np.ptp(commands) > 0  # the policy's own, varying, commands
     first = np.asarray(policy(mix.pad(env.reset(seed=0)[0])))[: env.task.n_zones]
     np.testing.assert_allclose(commands[0], first, rtol=0, atol=1e-6)
+
+
+def _chunks(episodes: list) -> list[tuple]:
+    """Each episode chunk's data: its start, flags, lookback, observations, actions, rewards, model outputs, infos."""
+    return [(e.t_started, len(e), bool(e.is_terminated), bool(e.is_truncated), e.observations.lookback,
+             np.asarray(e.observations.data), np.asarray(e.actions.data), np.asarray(e.rewards.data),
+             {k: np.asarray(v.data) for k, v in e.extra_model_outputs.items()}, list(e.infos.data))
+            for e in episodes]
+
+
+@pytest.mark.parametrize("vector", [True, False], ids=["BearVectorEnv", "gymnasium SyncVectorEnv"])
+def test_the_batch_runner_samples_the_episodes_of_rllibs_own_runner(cluster, vector: bool) -> None:
+    """BatchEnvRunner and RLlib's SingleAgentEnvRunner with the same weights and random numbers sample the same
+    episode chunks over three calls (one-day episodes ending within a call, chunks continued across calls, then
+    random actions after a forced reset): observations, actions, rewards, log-probabilities, infos, lookbacks,
+    flags, and the episode returns RLlib reports."""
+    import torch
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
+    from bear_fmu.env import EnvConfig
+    from bear_fmu.env.rllib import BatchEnvRunner, ppo_config
+
+    config = EnvConfig.make("OfficeSmall", "Chicago", episode_days=1, random_start=True, physics="paper")
+    algos = [ppo_config(config, workers=0, envs_per_worker=4, vector=vector, rollout_steps=30)
+             .env_runners(env_runner_cls=cls).build_algo() for cls in (SingleAgentEnvRunner, BatchEnvRunner)]
+    try:
+        own, batch = (a.env_runner for a in algos)
+        assert type(batch) is BatchEnvRunner and batch._batched()
+        batch.module.load_state_dict(own.module.state_dict())
+        for call, random_actions in enumerate([False, False, True]):
+            sampled = []
+            for runner in (own, batch):
+                torch.manual_seed(call)
+                runner.env.action_space.seed(call)
+                sampled.append(_chunks(runner.sample(num_timesteps=4 * 30, random_actions=random_actions,
+                                                     force_reset=random_actions)))
+            assert len(sampled[0]) == len(sampled[1]) > 4  # episodes ended in the call
+            for a, b in zip(*sampled):
+                assert a[:5] == b[:5]
+                for x, y in zip(a[5:8], b[5:8]):
+                    np.testing.assert_array_equal(x, y)
+                assert a[8].keys() == b[8].keys()
+                for key in a[8]:
+                    np.testing.assert_array_equal(a[8][key], b[8][key])
+                assert len(a[9]) == len(b[9])
+                for x, y in zip(a[9], b[9]):
+                    assert x.keys() == y.keys() and all(np.all(x[k] == y[k]) for k in x if k != "reward_terms")
+        returns = [r.get_metrics()["episode_return_mean"].peek() for r in (own, batch)]
+        assert np.isfinite(returns[0]) and returns[0] == returns[1]
+    finally:
+        for a in algos:
+            a.stop()

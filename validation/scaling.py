@@ -1,7 +1,7 @@
 """Ray scaling on this machine: sweep cases per minute and RLlib env steps per second with 1 and 2 workers, and
 RLlib's sampling per worker against the bare vector env; writes validation/results/scaling.md (and .json).
 
-    python validation/scaling.py [--out validation/results/scaling.md] [--cases 8] [--envs 64]
+    python validation/scaling.py [--out validation/results/scaling.md] [--cases 8] [--envs 64,256]
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ ENVS = (dict(building="OfficeMedium", weather="Hot_Dry", physics="paper"),
         dict(building="OfficeMedium", weather="Hot_Dry", physics="envelope"),
         dict(building="SchoolPrimary", weather="Chicago", physics="envelope"))
 MAIN = 1  # the environment of the 1- and 2-worker table
+RUNNERS = ("batch", "rllib")  # bear_fmu's BatchEnvRunner (ppo_config's), RLlib's own SingleAgentEnvRunner
 
 
 def sweep_rate(cases: int, workers: int) -> float:
@@ -70,11 +71,15 @@ def _best_rates(runner: object, env_config: dict, envs: int, steps: int, reps: i
     return bare, sampled
 
 
-def rllib_rates(env_case: dict[str, str], workers: int, envs: int, steps: int, reps: int = 3
-                ) -> list[tuple[float, float]]:
+REPEATS = 5  # each rate the best of as many alternating measurements: this machine's load varies by the second
+
+
+def rllib_rates(env_case: dict[str, str], workers: int, envs: int, steps: int, reps: int = REPEATS,
+                runner: str = "batch") -> list[tuple[float, float]]:
     """(bare vector env, RLlib sampling) env steps/s of each of `workers` env runners measured at once, each
-    the best of `reps` (`_best_rates`), on a local cluster of `workers` + 1 CPUs."""
+    the best of `reps` (`_best_rates`), on a local cluster of `workers` + 1 CPUs; runner: one of RUNNERS."""
     import ray
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
     from bear_fmu.env import EnvConfig
     from bear_fmu.env.rllib import ppo_config
@@ -82,7 +87,10 @@ def rllib_rates(env_case: dict[str, str], workers: int, envs: int, steps: int, r
     config = EnvConfig.make(**env_case, episode_days=7)
     ray.init(num_cpus=workers + 1, include_dashboard=False, log_to_driver=False)
     try:
-        algo = ppo_config(config, workers=workers, envs_per_worker=envs, vector=True, rollout_steps=steps).build_algo()
+        ppo = ppo_config(config, workers=workers, envs_per_worker=envs, vector=True, rollout_steps=steps)
+        if runner == "rllib":
+            ppo = ppo.env_runners(env_runner_cls=SingleAgentEnvRunner)
+        algo = ppo.build_algo()
         data = config.to_dict()
         group = algo.env_runner_group
         group.foreach_env_runner(lambda r: r.sample(num_timesteps=envs * 2, random_actions=False),
@@ -99,31 +107,37 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="validation/results/scaling.md")
     parser.add_argument("--cases", type=int, default=8, help="sweep cases per measurement (default 8)")
-    parser.add_argument("--envs", type=int, default=64, help="envs per RLlib env runner (default 64)")
+    parser.add_argument("--envs", default="64,256",
+                        help="envs per RLlib env runner, comma-separated; the first for the worker table (default "
+                             "64,256)")
     parser.add_argument("--steps", type=int, default=100, help="steps per env measured (default 100)")
     args = parser.parse_args(argv)
 
     from bear_fmu.cache import atomic_write_text
 
+    sizes = [int(v) for v in args.envs.split(",")]
+    envs = sizes[0]
     # The environments' buildings come from the user cache (or one EnergyPlus run) before anything is timed.
-    measured = [rllib_rates(e, 1, args.envs, args.steps)[0] for e in ENVS]
-    bare, one = [m[0] for m in measured], [m[1] for m in measured]
-    rl = {1: one[MAIN], 2: sum(r[1] for r in rllib_rates(ENVS[MAIN], 2, args.envs, args.steps))}
+    # Per (environment, envs per runner, runner): (bare vector env, RLlib sampling) env steps/s.
+    measured = {(i, size, r): rllib_rates(e, 1, size, args.steps, runner=r)[0]
+                for i, e in enumerate(ENVS) for size in sizes for r in RUNNERS}
+    one = {i: measured[i, envs, "batch"][1] for i in range(len(ENVS))}
+    rl = {1: one[MAIN], 2: sum(r[1] for r in rllib_rates(ENVS[MAIN], 2, envs, args.steps))}
     sweep = {w: sweep_rate(args.cases, w) for w in (1, 2)}
     import ray
 
     load = os.getloadavg()[1]
-    figures = {"load_average_5min": load, "sweep_cases_per_min": sweep, "rllib_env_steps_per_s": rl, "envs": list(ENVS),
-               "bare_vector_env_steps_per_s": bare, "rllib_one_worker_env_steps_per_s": one,
-               "envs_per_worker": args.envs, "cores": os.cpu_count(), "python": sys.version.split()[0],
-               "ray": ray.__version__}
+    per_worker = [{"env": ENVS[i], "envs_per_runner": size, "runner": r, "bare_env_steps_per_s": b,
+                   "rllib_env_steps_per_s": o} for (i, size, r), (b, o) in measured.items()]
+    figures = {"load_average_5min": load, "sweep_cases_per_min": sweep, "rllib_env_steps_per_s": rl,
+               "per_worker": per_worker, "envs_per_worker": envs, "cores": os.cpu_count(),
+               "python": sys.version.split()[0], "ray": ray.__version__}
     climates = CLIMATES[: (args.cases + 1) // 2]
     main_env = ENVS[MAIN]
 
     def name(e: dict[str, str]) -> str:
         return f"{e['building']} {e['physics']} ({e['weather']})"
 
-    overhead = [1e6 / o - 1e6 / b for o, b in zip(one, bare)]
     lines = [
         "# Ray scaling on this machine", "",
         f"`{COMMAND}` ({os.cpu_count()} cores shared with other work: load average {load:.1f} at the end; Ray "
@@ -134,21 +148,26 @@ def main(argv: list[str] | None = None) -> int:
         (f"Sweep: {len(climates) * 2} cases, {SWEEP['buildings'][0]} x {len(climates)} climates x "
          f"{', '.join(SWEEP['protocols'])}, {SWEEP['period']}, paper physics, each EnergyPlus run and FMU build "
          "afresh (no cache); every case a Ray task on a local cluster of 1 or 2 CPUs."),
-        (f"RLlib: PPO's env runners, each sampling a BearVectorEnv of {args.envs} envs (RLlib's vector entry "
-         f"point) with the policy's inference, {args.steps} steps per env, all runners at once, the best of 3 "
-         "(the 2-worker figure: the sum of the runners' best)."), "",
+        (f"RLlib: PPO's env runners (`bear_fmu.env.rllib.BatchEnvRunner`), each sampling a BearVectorEnv of "
+         f"{envs} envs (RLlib's vector entry point) with the policy's inference (RLlib's default net, two "
+         f"hidden layers of 256), {args.steps} steps per env, all runners at once, the best of {REPEATS} (the "
+         "2-worker figure: the sum of the runners' best)."), "",
         "## Per worker, against the bare vector env", "",
-        (f"In one env runner's process, alternately: a bare BearVectorEnv of {args.envs} envs stepped with random "
-         "actions, and the runner sampling its own such vector env with PPO's policy; each the best of 3, so that "
-         "the other work on the machine weighs on both alike:"), "",
-        "| environment | bare vector env (env steps / s) | one RLlib env runner (env steps / s) | RLlib / bare | "
-        "RLlib's own cost (us / env step) |", "|---|---|---|---|---|",
-        *(f"| {name(e)} | {b:,.0f} | {o:,.0f} | {100 * o / b:.0f} % | {c:.0f} |"
-          for e, b, o, c in zip(ENVS, bare, one, overhead)), "",
-        ("RLlib adds about the same cost to every env step whatever the building (its connectors and episode "
-         "bookkeeping run per env in Python, and the policy's inference): the share of the bare env's "
-         "throughput it keeps is high for heavy buildings and small for light ones, whose vector env steps a "
-         "building in well under a microsecond."), "",
+        ("In one env runner's process, alternately: a bare BearVectorEnv of as many envs stepped with random "
+         f"actions, and the runner sampling its own such vector env with PPO's policy; each the best of {REPEATS}, so "
+         "that the other work on the machine weighs on both alike. A Ray worker keeps one thread (torch's and the C "
+         "step's). `BatchEnvRunner` is the runner `ppo_config` sets, RLlib's own `SingleAgentEnvRunner` the "
+         "one it replaces (the same episodes, tests/test_ray.py):"), "",
+        "| environment | envs per runner | bare vector env (env steps / s) | runner | RLlib sampling (env steps / s) | "
+        "RLlib / bare | RLlib's cost (us / env step) |", "|---|---|---|---|---|---|---|",
+        *(f"| {name(ENVS[i])} | {size} | {b:,.0f} | {'BatchEnvRunner' if r == 'batch' else 'SingleAgentEnvRunner'} "
+          f"| {o:,.0f} | {100 * o / b:.0f} % | {1e6 / o - 1e6 / b:.0f} |"
+          for (i, size, r), (b, o) in measured.items()), "",
+        ("RLlib adds about the same cost to every env step whatever the building (the policy's inference, and "
+         "with RLlib's own runner its connectors and episode bookkeeping, per env in Python): the share of the "
+         "bare env's throughput it keeps is high for heavy buildings and small for light ones, whose vector env "
+         "steps a building in well under a microsecond, and grows with the envs per runner, over which the "
+         "inference's fixed cost spreads."), "",
         "## A cluster of N machines", "",
         ("Cases are independent tasks and env runners independent samplers, so throughput grows with the "
          "workers until the driver (collecting results, or PPO's learner) limits it. By the per-worker figures "
