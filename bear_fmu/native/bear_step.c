@@ -1211,13 +1211,42 @@ static const double *pade_ramp(bear_model *md, double dt)
     return c->a;
 }
 
+/* G^T (cols x n) of a held step of dt s of a model with modes: G = V diag(r) V^-1 Bc formed once, on the ramp's
+ * first use. A held size is the one an FMU steps at: one product with G a ramp, where the modal one takes two
+ * (V^-1 Bc d, then V), and the FMU's step under its embedded weather takes two ramps. */
+static const double *held_ramp(bear_model *md, double dt)
+{
+    int fresh, n = md->n, cols = md->wide - n;
+    const double *factors = modal_factors(md, dt);
+    if (factors == NULL)
+        return NULL;
+    cached *c = lookup(md, md->ramp_cache, PADE_CACHE, dt, (size_t)cols * n, &fresh);
+    double *scaled = c != NULL && fresh ? malloc((size_t)cols * n * sizeof(double)) : NULL;
+    if (c == NULL || (fresh && scaled == NULL)) {
+        if (c != NULL) {
+            free(c->a);
+            c->a = NULL;
+        }
+        fail(md, "out of memory");
+        return NULL;
+    }
+    if (fresh) {
+        for (int j = 0; j < cols; j++)
+            for (int k = 0; k < n; k++)
+                scaled[(size_t)j * n + k] = md->Q_T[(size_t)j * n + k] * factors[2 * n + k];
+        matmul(scaled, md->V_T, c->a, cols, n, n);
+        free(scaled);
+    }
+    return c->a;
+}
+
 /* x_next (n) += G d: d (cols) the change of the compact vector's input entries over the step; modally
- * V (r (V^-1 Bc d)), else the Pade G. */
+ * V (r (V^-1 Bc d)) at a size the block does not hold, else G itself (`held_ramp`, or the Pade G). */
 static int add_ramp(bear_model *md, double dt, const double *d, double *x_next)
 {
     int n = md->n, cols = md->wide - n;
     double *y = md->y2;
-    if (md->lam != NULL) {
+    if (md->lam != NULL && held_index(md, dt) < 0) {
         const double *factors = modal_factors(md, dt);
         if (factors == NULL)
             return 1;
@@ -1226,7 +1255,7 @@ static int add_ramp(bear_model *md, double dt, const double *d, double *x_next)
             md->y1[k] = factors[2 * n + k] * md->y3[k];
         columns(md->V_T, md->y1, n, n, n, 1, y);
     } else {
-        const double *gt = pade_ramp(md, dt);
+        const double *gt = md->lam != NULL ? held_ramp(md, dt) : pade_ramp(md, dt);
         if (gt == NULL)
             return 1;
         columns(gt, d, cols, cols, n, 1, y);
