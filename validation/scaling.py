@@ -24,7 +24,7 @@ ENVS = (dict(building="OfficeMedium", weather="Hot_Dry", physics="paper"),
         dict(building="OfficeMedium", weather="Hot_Dry", physics="envelope"),
         dict(building="SchoolPrimary", weather="Chicago", physics="envelope"))
 MAIN = 1  # the environment of the 1- and 2-worker table
-RUNNERS = ("batch", "rllib")  # bear_fmu's BatchEnvRunner (ppo_config's), RLlib's own SingleAgentEnvRunner
+RUNNERS = ("BatchEnvRunner", "SingleAgentEnvRunner")  # bear_fmu's (ppo_config's), RLlib's own
 
 
 def sweep_rate(cases: int, workers: int) -> float:
@@ -75,7 +75,7 @@ REPEATS = 5  # each rate the best of as many alternating measurements: this mach
 
 
 def rllib_rates(env_case: dict[str, str], workers: int, envs: int, steps: int, reps: int = REPEATS,
-                runner: str = "batch") -> list[tuple[float, float]]:
+                runner: str = RUNNERS[0]) -> list[tuple[float, float]]:
     """(bare vector env, RLlib sampling) env steps/s of each of `workers` env runners measured at once, each
     the best of `reps` (`_best_rates`), on a local cluster of `workers` + 1 CPUs; runner: one of RUNNERS."""
     import ray
@@ -88,7 +88,7 @@ def rllib_rates(env_case: dict[str, str], workers: int, envs: int, steps: int, r
     ray.init(num_cpus=workers + 1, include_dashboard=False, log_to_driver=False)
     try:
         ppo = ppo_config(config, workers=workers, envs_per_worker=envs, vector=True, rollout_steps=steps)
-        if runner == "rllib":
+        if runner == "SingleAgentEnvRunner":
             ppo = ppo.env_runners(env_runner_cls=SingleAgentEnvRunner)
         algo = ppo.build_algo()
         data = config.to_dict()
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     # Per (environment, envs per runner, runner): (bare vector env, RLlib sampling) env steps/s.
     measured = {(i, size, r): rllib_rates(e, 1, size, args.steps, runner=r)[0]
                 for i, e in enumerate(ENVS) for size in sizes for r in RUNNERS}
-    one = {i: measured[i, envs, "batch"][1] for i in range(len(ENVS))}
+    one = {i: measured[i, envs, RUNNERS[0]][1] for i in range(len(ENVS))}
     rl = {1: one[MAIN], 2: sum(r[1] for r in rllib_rates(ENVS[MAIN], 2, envs, args.steps))}
     sweep = {w: sweep_rate(args.cases, w) for w in (1, 2)}
     import ray
@@ -160,8 +160,7 @@ def main(argv: list[str] | None = None) -> int:
          "one it replaces (the same episodes, tests/test_ray.py):"), "",
         "| environment | envs per runner | bare vector env (env steps / s) | runner | RLlib sampling (env steps / s) | "
         "RLlib / bare | RLlib's cost (us / env step) |", "|---|---|---|---|---|---|---|",
-        *(f"| {name(ENVS[i])} | {size} | {b:,.0f} | {'BatchEnvRunner' if r == 'batch' else 'SingleAgentEnvRunner'} "
-          f"| {o:,.0f} | {100 * o / b:.0f} % | {1e6 / o - 1e6 / b:.0f} |"
+        *(f"| {name(ENVS[i])} | {size} | {b:,.0f} | {r} | {o:,.0f} | {100 * o / b:.0f} % | {1e6 / o - 1e6 / b:.0f} |"
           for (i, size, r), (b, o) in measured.items()), "",
         ("RLlib adds about the same cost to every env step whatever the building (the policy's inference, and "
          "with RLlib's own runner its connectors and episode bookkeeping, per env in Python): the share of the "

@@ -99,12 +99,7 @@ class BatchEnvRunner(SingleAgentEnvRunner):
                                    random_actions=random_actions, force_reset=force_reset)
         if force_reset or self._needs_initial_reset:
             self._reset_envs_and_episodes(explore)
-        episodes = self._ongoing_episodes
-        # Envs whose episode ended at the last step: the next step resets them (next-step autoreset), and their
-        # new episode starts with its observation.
-        fresh = np.array([not e.is_reset for e in episodes])
-        obs = np.stack([e.get_observations(-1) if e.is_reset else self._last_obs[i]
-                        for i, e in enumerate(episodes)])
+        episodes, fresh, obs = self._ongoing()
         steps: list[tuple] = []  # per step: observations, actions, rewards, terminateds, truncateds, infos, extra
         begin = np.zeros(self.num_envs, dtype=int)  # each env's first step not yet in its episode
         done: list[SingleAgentEpisode] = []
@@ -121,9 +116,7 @@ class BatchEnvRunner(SingleAgentEnvRunner):
                 ts, steps = 0, []
                 begin[:] = 0
                 self._reset_envs_and_episodes(explore)
-                episodes = self._ongoing_episodes
-                fresh[:] = False
-                obs = np.stack([e.get_observations(-1) for e in episodes])
+                episodes, fresh, obs = self._ongoing()
                 continue
             obs, rewards, terminateds, truncateds, infos = results
             k = len(steps)
@@ -158,16 +151,26 @@ class BatchEnvRunner(SingleAgentEnvRunner):
         self._increase_sampled_metrics(ts, len(done))
         return done + ongoing
 
+    def _ongoing(self) -> tuple[list[SingleAgentEpisode], np.ndarray, np.ndarray]:
+        """(the ongoing episodes, which of them are fresh, the observations the module acts on): a fresh episode's
+        env ended its last one at the last step, so the next step resets it (next-step autoreset) and the new
+        episode starts with that step's observation; the module acts on the last one it saw meanwhile."""
+        episodes = self._ongoing_episodes
+        fresh = np.array([not e.is_reset for e in episodes])
+        obs = np.stack([self._last_obs[i] if f else e.get_observations(-1)
+                        for i, (e, f) in enumerate(zip(episodes, fresh))])
+        return episodes, fresh, obs
+
     def _act(self, obs: np.ndarray, explore: bool, t: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """(actions, the module's other outputs per env) for a batch of observations: RLlib's default pipelines'
         work (NumpyToTensor, the forward pass, GetActions, TensorToNumpy) on the whole batch."""
         module = self.module
         batch = convert_to_torch_tensor({Columns.OBS: obs})
         if explore:
-            out = self._forward(module.forward_exploration, module._forward_exploration, batch, t=t)
+            out = self._forward("forward_exploration", batch, t=t)
             dist_cls = module.get_exploration_action_dist_cls()
         else:
-            out = self._forward(module.forward_inference, module._forward_inference, batch)
+            out = self._forward("forward_inference", batch)
             dist_cls = module.get_inference_action_dist_cls()
         if Columns.ACTIONS not in out:
             dist = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS])
@@ -179,15 +182,16 @@ class BatchEnvRunner(SingleAgentEnvRunner):
         out = convert_to_numpy(out)
         return out.pop(Columns.ACTIONS), out
 
-    def _forward(self, public: Callable, inner: Callable, batch: dict[str, Any], **kwargs: Any) -> dict[str, Any]:
-        """The module's forward pass: TorchRLModule's public one puts the module in eval mode at every call (a
-        walk over its layers, longer than the pass itself for a small net); left in eval mode here (the runner's
-        module is never trained), its inner pass is the same computation."""
-        if getattr(type(self.module), public.__name__) is not getattr(TorchRLModule, public.__name__):
-            return public(batch, **kwargs)
-        if self.module.training:
-            self.module.eval()
-        return inner(batch, **kwargs)
+    def _forward(self, name: str, batch: dict[str, Any], **kwargs: Any) -> dict[str, Any]:
+        """The module's forward pass `name`: TorchRLModule's puts the module in eval mode at every call (a walk
+        over its layers, longer than the pass itself for a small net); left in eval mode here (the runner's
+        module is never trained), its inner pass `_name` is the same computation."""
+        module = self.module
+        if getattr(type(module), name) is not getattr(TorchRLModule, name):
+            return getattr(module, name)(batch, **kwargs)
+        if module.training:
+            module.eval()
+        return getattr(module, f"_{name}")(batch, **kwargs)
 
     def _add_steps(self, episode: SingleAgentEpisode, steps: list[tuple], i: int) -> None:
         """Add env i's steps to its episode, as that many `add_env_step` calls would."""
