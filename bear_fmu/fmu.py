@@ -18,7 +18,7 @@ import os
 import shutil
 import tempfile
 import weakref
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from ctypes import byref, c_size_t, c_void_p
 from typing import Any
 
@@ -106,9 +106,13 @@ def simulate(fmu_path: str | os.PathLike[str], inputs: pd.DataFrame | None = Non
 
 
 def simulate_steps(fmu_path: str | os.PathLike[str], inputs: pd.DataFrame, step: float,
-                   start_values: Mapping[str, Any] | None = None, outputs: Sequence[str] = ()) -> np.ndarray:
+                   start_values: Mapping[str, Any] | None = None, outputs: Sequence[str] = (),
+                   control: Callable[[int, FmuStepper], np.ndarray] | None = None,
+                   controlled: Sequence[str] = ()) -> np.ndarray:
     """Step an FMU through an input table (indexed by time, s, a row every `step` s from the start), each row held
-    over its step: the outputs at the start and at every step's end, (rows + 1, outputs).
+    over its step: the outputs at the start and at every step's end, (rows + 1, outputs). With `control`, the
+    columns `controlled` names take control(k, stepper)'s values at step k instead (a controller in the loop,
+    reading the FMU before the step).
 
     The run `simulate` makes of such a table, without FMPy's per-step interpolation and wrappers (`FmuStepper`'s
     raw calls); the columns constant over the table are set once, at initialisation.
@@ -117,8 +121,11 @@ def simulate_steps(fmu_path: str | os.PathLike[str], inputs: pd.DataFrame, step:
     if len(time) > 1 and not np.allclose(np.diff(time), step, rtol=0.0, atol=1e-9 * step):
         raise ValueError(f"simulate_steps needs a row every {step:g} s")
     names = [str(c) for c in inputs.columns]
+    unknown = sorted(set(controlled) - set(names))
+    if unknown:
+        raise ValueError(f"controlled inputs {unknown} are no columns of the input table; its columns: {names[:8]}...")
     values = inputs.to_numpy(dtype=float)
-    constant = (values == values[:1]).all(axis=0)
+    constant = (values == values[:1]).all(axis=0) & ~np.isin(names, list(controlled))
     start = {name: float(values[0, j]) for j, name in enumerate(names) if constant[j]}
     start.update(start_values or {})
     if any(name in WEATHER_INPUTS for name in names):
@@ -128,8 +135,12 @@ def simulate_steps(fmu_path: str | os.PathLike[str], inputs: pd.DataFrame, step:
     with FmuStepper(fmu_path, [n for n, c in zip(names, constant) if not c], outputs, start_values=start,
                     start_time=float(time[0]), input_values=varying[0] if len(varying) else None) as fmu:
         result[0] = fmu.get_outputs()
+        at = [fmu.input_names.index(name) for name in controlled]
         for k in range(len(varying)):
-            result[k + 1] = fmu.step(step, varying[k])
+            fmu.inputs[:] = varying[k]
+            if control is not None:
+                fmu.inputs[at] = control(k, fmu)
+            result[k + 1] = fmu.step(step)
     return result
 
 

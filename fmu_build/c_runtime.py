@@ -21,6 +21,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,7 @@ CFLAGS = ("-std=c99", "-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall",
 CONFIG_HEADER = "bear-fmu-c-config 2"
 CONFIG_FILE, WEATHER_FILE = "config.txt", "weather.bin"
 WEATHER_MAGIC, WEATHER_VERSION = b"BEARWTH1", 1
+STATE_MAGIC, STATE_VERSION, STATE_HEAD = b"BEARCST1", 2, 80  # fmi2_c.c's serialised state: its head, then x
 KIND_FIXED = 3  # a parameter kept at its build-time value (fmi2_c.c refuses another)
 # Parameters the C layer applies itself (by field name: zone[i].<field> or the name); the others change the
 # building's network, which only the Python model builder makes.
@@ -48,6 +50,25 @@ APPLIED = ("T_start", "ac_map", "max_power", "physics", "use_embedded_weather", 
 # The build settings behind fixed parameters whose setting has another form than <name>=... (U-values, time_zone:
 # see _hint).
 REBUILD = {"full_occ": "full_occ=[...]"}
+
+
+def is_c_runtime(fmu_path: str | os.PathLike[str]) -> bool:
+    """Whether an FMU file is this runtime's (its resources/config.txt opens with CONFIG_HEADER)."""
+    with zipfile.ZipFile(fmu_path) as archive:
+        try:
+            head = archive.read(f"resources/{CONFIG_FILE}")[:len(CONFIG_HEADER) + 1]
+        except KeyError:
+            return False
+    return head.decode("utf-8", "replace").splitlines()[:1] == [CONFIG_HEADER]
+
+
+def state_vector(state: bytes) -> np.ndarray:
+    """The model's state x (n_x, degC; a read-only view) in a serialised FMU state of this runtime (fmi2_c.c's
+    format: magic, version, ..., n_x at byte 48, x from byte 80); ValueError for any other state."""
+    if state[:8] != STATE_MAGIC or struct.unpack_from("=I", state, 8)[0] != STATE_VERSION:
+        raise ValueError(f"not a c-runtime FMU state of version {STATE_VERSION} (it opens with {state[:12]!r})")
+    n_x = struct.unpack_from("=I", state, 48)[0]
+    return np.frombuffer(state, dtype=np.float64, count=n_x, offset=STATE_HEAD)
 
 
 def sources() -> list[tuple[str, Path]]:

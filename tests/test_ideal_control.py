@@ -11,7 +11,8 @@ import pytest
 
 from bear_fmu.model import BuildingModel, ModelSettings
 from bear_fmu.native import c_library
-from bear_fmu.validation.compare import MAX_HEAT_FLOW, fmu_inputs, ideal_control, zone_variables
+from bear_fmu.validation.compare import (MAX_HEAT_FLOW, controlled_run, fmu_inputs, ideal_control, run_fmu,
+                                        zone_variables)
 from bear_fmu.validation.traces import Trace
 from bear_fmu.weather import read_epw, resample_hourly, resolve_weather
 
@@ -98,3 +99,29 @@ def test_the_c_controller_equals_the_numpy_reference_and_holds_the_band(building
     on_bound = np.minimum(np.abs(held - HEATING), np.abs(held - COOLING))
     assert acting.any() and on_bound[acting].max() < 1e-6
     assert ends[:, -1].max() - ends[:, -1].min() > 1.0  # the unconditioned zone floats
+
+
+@pytest.mark.parametrize("physics", ["envelope", "paper"])
+def test_the_controller_stepping_with_the_c_fmu_gives_the_two_pass_run(physics):
+    """`controlled_run` (the heat of each step from the c FMU's own state, the FMU stepped once a step) gives the
+    heat and temperatures of the controller's own pass followed by the FMU's run on its heat, to round-off; a
+    pythonfmu FMU is left to the two passes (None)."""
+    from fmu_build import fmu_for
+
+    building = "OfficeSmall"
+    model = _model(building, physics)
+    trace = _trace(model)
+    m = model.n_zones
+    inputs = fmu_inputs(trace, model.zone_names, physics, np.zeros((len(trace.data), m)), spinup_days=1)
+    fmu = fmu_for(model.building, resolve_weather(CITY).path, model.settings, runtime="c")
+    q = ideal_control(model, trace, inputs, trace.conditioned, HEATING, COOLING, spinup_days=1)
+    two = inputs.copy()
+    two[zone_variables("Q_hvac", m)] = q
+    reference = run_fmu(fmu, trace, model, two, spinup_days=1)
+    one = controlled_run(fmu, trace, model, inputs.copy(), trace.conditioned, HEATING, COOLING, spinup_days=1)
+    scale = np.abs(reference.q_hvac).max()
+    assert scale > 100.0 and (reference.q_hvac < -1.0).any()
+    assert np.abs(one.q_hvac - reference.q_hvac).max() <= PARITY_RTOL * scale
+    assert np.abs(one.T_ends - reference.T_ends).max() <= 1e-9
+    python_fmu = fmu_for(model.building, resolve_weather(CITY).path, model.settings, runtime="pythonfmu")
+    assert controlled_run(python_fmu, trace, model, inputs.copy(), trace.conditioned, HEATING, COOLING) is None

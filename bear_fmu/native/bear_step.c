@@ -1049,12 +1049,14 @@ int bear_transition(bear_model *md, double dt, double *F)
 }
 
 /* y (copies x n) = M z_c for each copy c of z (copies x stride; its first `count` entries), M^T given (count x
- * n): sums of M's columns scaled by z, four columns at a time (y is loaded and stored once per four), each group
- * serving every copy while it is in cache, groups whose z are all zero skipped (nights, no occupants). */
+ * n), y's first `rows` entries of each copy only (the rest untouched): sums of M's columns scaled by z, four
+ * columns at a time (y is loaded and stored once per four), each group serving every copy while it is in cache,
+ * groups whose z are all zero skipped (nights, no occupants). */
 #define COLUMNS_BODY                                                                                           \
     {                                                                                                          \
-        for (size_t i = 0; i < (size_t)copies * n; i++)                                                        \
-            y[i] = 0.0;                                                                                        \
+        for (int c = 0; c < copies; c++)                                                                       \
+            for (int i = 0; i < rows; i++)                                                                     \
+                y[(size_t)c * n + i] = 0.0;                                                                    \
         int j = 0;                                                                                             \
         for (; j + 4 <= count; j += 4) {                                                                       \
             const double *restrict c0 = mt + (size_t)j * n, *restrict c1 = c0 + n, *restrict c2 = c1 + n,      \
@@ -1065,7 +1067,7 @@ int bear_transition(bear_model *md, double dt, double *F)
                 if (z0 == 0.0 && z1 == 0.0 && z2 == 0.0 && z3 == 0.0)                                          \
                     continue;                                                                                  \
                 double *restrict yc = y + (size_t)c * n;                                                       \
-                for (int i = 0; i < n; i++)                                                                    \
+                for (int i = 0; i < rows; i++)                                                                 \
                     yc[i] += c0[i] * z0 + c1[i] * z1 + c2[i] * z2 + c3[i] * z3;                                \
             }                                                                                                  \
         }                                                                                                      \
@@ -1076,32 +1078,33 @@ int bear_transition(bear_model *md, double dt, double *F)
                 if (zj == 0.0)                                                                                 \
                     continue;                                                                                  \
                 double *yc = y + (size_t)c * n;                                                                \
-                for (int i = 0; i < n; i++)                                                                    \
+                for (int i = 0; i < rows; i++)                                                                 \
                     yc[i] += col[i] * zj;                                                                      \
             }                                                                                                  \
         }                                                                                                      \
     }
 
 static void columns_baseline(const double *restrict mt, const double *restrict z, int stride, int count, int n,
-                             int copies, double *restrict y) COLUMNS_BODY
+                             int rows, int copies, double *restrict y) COLUMNS_BODY
 
 #if defined(__GNUC__) && defined(__x86_64__)
 /* The same loops compiled for AVX2 where the processor has it (checked at run time, so that the library
  * assumes nothing beyond x86-64's baseline): twice the lanes, the same operations in the same order (ISO C
  * forbids contracting them into fused multiply-adds), so the same numbers. */
 __attribute__((target("avx2"))) static void columns_avx2(const double *restrict mt, const double *restrict z,
-                                                          int stride, int count, int n, int copies,
+                                                          int stride, int count, int n, int rows, int copies,
                                                           double *restrict y) COLUMNS_BODY
 
-static void columns(const double *mt, const double *z, int stride, int count, int n, int copies, double *y)
+static void columns(const double *mt, const double *z, int stride, int count, int n, int rows, int copies,
+                    double *y)
 {
     static int avx2 = -1;
     if (avx2 < 0)
         avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
     if (avx2)
-        columns_avx2(mt, z, stride, count, n, copies, y);
+        columns_avx2(mt, z, stride, count, n, rows, copies, y);
     else
-        columns_baseline(mt, z, stride, count, n, copies, y);
+        columns_baseline(mt, z, stride, count, n, rows, copies, y);
 }
 #else
 #define columns columns_baseline
@@ -1140,21 +1143,21 @@ static int apply(bear_model *md, double dt, const double *zc, int copies, double
     if (failed)
         return 1;
     if (ft != NULL) {
-        columns(ft, zc, wide, wide, n, copies, x_next);
+        columns(ft, zc, wide, wide, n, n, copies, x_next);
         return 0;
     }
     const double *factors = modal_factors(md, dt);
     if (factors == NULL)
         return 1;
     double *y1 = md->y1, *y2 = md->y2, *y3 = md->y3;
-    columns(md->Vinv_T, zc, wide, n, n, copies, y2);
-    columns(md->Q_T, zc + n, wide, wide - n, n, copies, y3);
+    columns(md->Vinv_T, zc, wide, n, n, n, copies, y2);
+    columns(md->Q_T, zc + n, wide, wide - n, n, n, copies, y3);
     for (int c = 0; c < copies; c++)
         for (int k = 0; k < n; k++) {
             size_t i = (size_t)c * n + k;
             y1[i] = factors[k] * y2[i] + factors[n + k] * y3[i];
         }
-    columns(md->V_T, y1, n, n, n, copies, x_next);
+    columns(md->V_T, y1, n, n, n, n, copies, x_next);
     return 0;
 }
 
@@ -1250,15 +1253,15 @@ static int add_ramp(bear_model *md, double dt, const double *d, double *x_next)
         const double *factors = modal_factors(md, dt);
         if (factors == NULL)
             return 1;
-        columns(md->Q_T, d, cols, cols, n, 1, md->y3);
+        columns(md->Q_T, d, cols, cols, n, n, 1, md->y3);
         for (int k = 0; k < n; k++)
             md->y1[k] = factors[2 * n + k] * md->y3[k];
-        columns(md->V_T, md->y1, n, n, n, 1, y);
+        columns(md->V_T, md->y1, n, n, n, n, 1, y);
     } else {
         const double *gt = md->lam != NULL ? held_ramp(md, dt) : pade_ramp(md, dt);
         if (gt == NULL)
             return 1;
-        columns(gt, d, cols, cols, n, 1, y);
+        columns(gt, d, cols, cols, n, n, 1, y);
     }
     for (int i = 0; i < n; i++)
         x_next[i] += y[i];
@@ -1394,19 +1397,27 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
 
 /* One controlled step: the free step from x into free_t, the zones' response R (m x m, degC per W) to their air
  * nodes' heat (Step.response: rows, F's zone-air rows over z's air and film blocks, times what one more W
- * changes there), the band's heat q (if on) and x at the step's end with it. */
+ * changes there), the band's heat q (if on) and, if advance, x at the step's end with it. With an F (a held or
+ * Pade size) the band is judged on F's zone-air rows alone (its first m rows, the zones' air nodes) and x is one
+ * product, of the free or the heated compact vector; modally x is the free step and, heated, F times the change
+ * of the compact vector. */
 static int ideal_step(bear_model *md, double dt, double t, double *x, const double *site, const double *q_other,
                       const double *occupants, int internal_gains, const double *rows,
-                      const unsigned char *controlled, double heating, double cooling, int on, band_work *w,
-                      double *free_t, double *q)
+                      const unsigned char *controlled, double heating, double cooling, int on, int advance,
+                      band_work *w, double *free_t, double *q)
 {
     int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR], films = md->off[BEAR_BLOCK_FILMS];
-    int width = m + md->n_c;
+    int width = m + md->n_c, failed;
+    const double *ft = transposed(md, dt, &failed);
+    if (failed)
+        return 1;
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], q_other, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
     compact(md, md->z, md->zc);
-    if (apply(md, dt, md->zc, 1, free_t))
+    if (ft != NULL)
+        columns(ft, md->zc, md->wide, md->wide, n, m, 1, free_t);
+    else if (apply(md, dt, md->zc, 1, free_t))
         return 1;
     int heated = 0, leaves = 0;
     for (int a = 0; a < m; a++) {
@@ -1437,8 +1448,13 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
         for (int a = 0; a < m; a++)
             heated |= q[a] != 0.0;
     }
+    if (!advance)
+        return 0;
     if (!heated) {
-        memcpy(x, free_t, (size_t)n * sizeof *x);
+        if (ft != NULL)
+            columns(ft, md->zc, md->wide, md->wide, n, n, 1, x);
+        else
+            memcpy(x, free_t, (size_t)n * sizeof *x);
         return 0;
     }
     for (int a = 0; a < m; a++)
@@ -1446,9 +1462,13 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
+    compact(md, md->z, md->zc_end);
+    if (ft != NULL) {
+        columns(ft, md->zc_end, md->wide, md->wide, n, n, 1, x);
+        return 0;
+    }
     /* the heated step is the free one and F times the change of the compact vector, which only the heat of
      * the air nodes and of their zones' films takes: the product skips the rest, zeros */
-    compact(md, md->z, md->zc_end);
     for (int j = 0; j < md->wide; j++)
         md->zc_end[j] -= md->zc[j];
     if (apply(md, dt, md->zc_end, 1, md->x_held))
@@ -1458,38 +1478,68 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     return 0;
 }
 
+/* The controller's scratch for m zones and n states; 1 (the error set) if out of memory. */
+static int band_alloc(bear_model *md, band_work *w, double **free_t)
+{
+    int m = md->m, bad = 0;
+    w->b = alloc((size_t)m * m, &bad);
+    w->a = alloc((size_t)m * m, &bad);
+    w->rhs = alloc((size_t)m, &bad);
+    w->target = alloc((size_t)m, &bad);
+    w->more = alloc((size_t)m, &bad);
+    w->idx = bad ? NULL : malloc((size_t)m * sizeof *w->idx);
+    w->on = bad ? NULL : malloc((size_t)m);
+    *free_t = alloc((size_t)md->n, &bad);
+    return bad || w->idx == NULL || w->on == NULL ? fail(md, "out of memory") : 0;
+}
+
+static void band_free(band_work *w, double *free_t)
+{
+    free(w->b);
+    free(w->a);
+    free(w->rhs);
+    free(w->target);
+    free(w->more);
+    free(w->idx);
+    free(w->on);
+    free(free_t);
+}
+
 int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, double *x, const double *site,
                      const double *q_other, const double *occupants, int internal_gains, const double *rows,
                      const unsigned char *controlled, double heating, double cooling, const unsigned char *active,
                      double *q)
 {
-    int n = md->n, m = md->m, bad = 0;
+    int m = md->m;
     md->error[0] = '\0';
     if (check_dt(md, dt))
         return 1;
     if (steps < 0)
         return fail(md, "an ideal-loads run of %d steps", steps);
     band_work w;
-    w.b = alloc((size_t)m * m, &bad);
-    w.a = alloc((size_t)m * m, &bad);
-    w.rhs = alloc((size_t)m, &bad);
-    w.target = alloc((size_t)m, &bad);
-    w.more = alloc((size_t)m, &bad);
-    w.idx = bad ? NULL : malloc((size_t)m * sizeof *w.idx);
-    w.on = bad ? NULL : malloc((size_t)m);
-    double *free_t = alloc((size_t)n, &bad);
-    int status = bad || w.idx == NULL || w.on == NULL ? fail(md, "out of memory") : 0;
+    double *free_t;
+    int status = band_alloc(md, &w, &free_t);
     for (int k = 0; k < steps && !status; k++)
         status = ideal_step(md, dt, t[k], x, site + (size_t)k * 6, q_other + (size_t)k * m,
                             occupants ? occupants + (size_t)k * m : NULL, internal_gains, rows, controlled,
-                            heating, cooling, active[k], &w, free_t, q + (size_t)k * m);
-    free(w.b);
-    free(w.a);
-    free(w.rhs);
-    free(w.target);
-    free(w.more);
-    free(w.idx);
-    free(w.on);
-    free(free_t);
+                            heating, cooling, active[k], 1, &w, free_t, q + (size_t)k * m);
+    band_free(&w, free_t);
+    return status;
+}
+
+int bear_ideal_heat(bear_model *md, double dt, double t, const double *x, const double *site, const double *q_other,
+                    const double *occupants, int internal_gains, const double *rows, const unsigned char *controlled,
+                    double heating, double cooling, double *q)
+{
+    md->error[0] = '\0';
+    if (check_dt(md, dt))
+        return 1;
+    band_work w;
+    double *free_t;
+    /* ideal_step reads x and, not advancing, leaves it as it was */
+    int status = band_alloc(md, &w, &free_t) ||
+                 ideal_step(md, dt, t, (double *)x, site, q_other, occupants, internal_gains, rows, controlled, heating,
+                            cooling, 1, 0, &w, free_t, q);
+    band_free(&w, free_t);
     return status;
 }

@@ -72,6 +72,9 @@ def c_library() -> ctypes.CDLL | None:
     lib.bear_ideal_loads.argtypes = [ctypes.c_void_p, _D, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
                                      ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int,
                                      ctypes.c_void_p, ctypes.c_void_p, _D, _D, ctypes.c_void_p, ctypes.c_void_p]
+    lib.bear_ideal_heat.argtypes = [ctypes.c_void_p, _D, _D, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                    ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, _D, _D,
+                                    ctypes.c_void_p]
     lib.bear_people_heat.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, ctypes.c_void_p]
     lib.bear_env_step.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
     lib.bear_vector.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
@@ -205,6 +208,23 @@ class CKernel:
                                      q_other_c.ctypes.data, occ_c.ctypes.data, bool(internal_gains),
                                      b_c.ctypes.data, controlled_c.ctypes.data, float(heating), float(cooling),
                                      active_c.ctypes.data, q.ctypes.data):
+            raise ValueError(self.error())
+        return q
+
+    def ideal_heat(self, dt: float, t: float, x: np.ndarray, site: np.ndarray, q_other: np.ndarray,
+                   occupants: np.ndarray, internal_gains: bool, rows: np.ndarray, controlled: np.ndarray,
+                   heating: float, cooling: float) -> np.ndarray:
+        """The ideal controller's heat (m, W) of one step of dt s from state x (n, degC) at t s, as `ideal_loads`'s
+        step (active) gives it, x unchanged and no step taken (bear_step.h's bear_ideal_heat)."""
+        m = len(q_other)
+        q = np.empty(m)
+        arrays = [_doubles(x, (len(x),)), _doubles(site, (6,)), _doubles(q_other, (m,)), _doubles(occupants, (m,)),
+                  _doubles(rows, (m, np.shape(rows)[1])),
+                  np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8)]
+        x_c, site_c, q_other_c, occ_c, b_c, controlled_c = arrays
+        if self.lib.bear_ideal_heat(self.ptr, dt, float(t), x_c.ctypes.data, site_c.ctypes.data, q_other_c.ctypes.data,
+                                    occ_c.ctypes.data, bool(internal_gains), b_c.ctypes.data,
+                                    controlled_c.ctypes.data, float(heating), float(cooling), q.ctypes.data):
             raise ValueError(self.error())
         return q
 

@@ -31,7 +31,10 @@ Q_hvac (the FMU declares and enforces max_power * ac_map). The heat is then appl
 through the FMU, and the temperatures and energy reported are the FMU run's. The controller's per-step loop is
 numpy here (`_band_heat`, the reference) and C where the C step is built (bear_step.c's bear_ideal_loads, the
 same operations: tests/test_ideal_control.py); the FMU is stepped through the table with raw FMI calls
-(`bear_fmu.fmu.simulate_steps`, the run FMPy's simulate_fmu makes of it).
+(`bear_fmu.fmu.simulate_steps`, the run FMPy's simulate_fmu makes of it). With a c-runtime FMU and the C step
+built, the controller steps with the FMU instead (`controlled_run`): each step's heat from the FMU's own state
+(its serialised x), so that the building is stepped once a step (by the FMU), not twice; the same heat to
+round-off.
 """
 
 from __future__ import annotations
@@ -191,6 +194,45 @@ def ideal_control(model: BuildingModel, trace: Trace, inputs: pd.DataFrame, cond
             q[k] = _band_heat(free[:m], response, controlled, heating, cooling)
         x = native.heated(k, x, q[k]) if q[k].any() else free
     return q
+
+
+def controlled_run(fmu_path: Path, trace: Trace, model: BuildingModel, inputs: pd.DataFrame, conditioned: list[str],
+                   heating: float, cooling: float, spinup_days: int = 0,
+                   start_temperature: float | None = None) -> FmuRun | None:
+    """`ideal_control` and `run_fmu` in one pass: the FMU stepped through the input table with, at every step, the
+    ideal controller's heat (bear_ideal_heat, `ideal_control`'s step) from the FMU's own state; None unless the
+    FMU is the c runtime's and the C step is built."""
+    from fmu_build.c_runtime import is_c_runtime, state_vector
+
+    from bear_fmu.fmu import simulate_steps
+
+    if not is_c_runtime(fmu_path):
+        return None
+    zones = model.zone_names
+    m = model.n_zones
+    native = NativeStep(model, inputs, trace.step, bool(trace.meta["protocol"].get("internal_gains", True)),
+                        spinup_days, "auto")
+    if not isinstance(native.step, CStep):
+        return None
+    kernel, rows = native.step.kernel, np.ascontiguousarray(native.step.response_rows)
+    flags = np.array([z in set(conditioned) for z in zones], dtype=np.uint8)
+    q = np.zeros((len(inputs), m))
+
+    def control(k: int, fmu) -> np.ndarray:
+        """Step k's heat (W per zone) from the FMU's state before it."""
+        x = state_vector(fmu.get_state()[8:])  # get_state's first 8 bytes: its time
+        if len(x) != model.n_states:
+            raise ValueError(f"the FMU's state has {len(x)} entries, the model {model.n_states}: not its FMU")
+        q[k] = kernel.ideal_heat(trace.step, native.time[k], x, native.weather[k], native.q_other[k],
+                                 native.occupants[k], native.gains, rows, flags, heating, cooling)
+        return q[k]
+
+    n = len(trace.data)
+    start_values = fmu_start_values(trace, zones, model.settings.physics, spinup_days, start_temperature)
+    heat = zone_variables("Q_hvac", m)
+    T = simulate_steps(fmu_path, inputs, trace.step, start_values, zone_variables("T", m), control, heat)
+    inputs[heat] = q
+    return FmuRun(zones, T[-(n + 1):], q[-n:])
 
 
 def _band_heat(free: np.ndarray, b: np.ndarray, controlled: np.ndarray, heating: float, cooling: float) -> np.ndarray:
@@ -361,13 +403,19 @@ def compare(trace: Trace, building: BuildingSpec, settings: ModelSettings, fmu_p
     if protocol["name"] == "ideal-loads" or held:
         heating, cooling = ((protocol["heating_setpoint"], protocol["cooling_setpoint"]) if not held
                             else tuple(trace.meta["held_setpoints"]))
-        q = ideal_control(model, trace, inputs, trace.conditioned, heating, cooling, None, spinup_days,
-                          start_temperature)
-        inputs[zone_variables("Q_hvac", len(zones))] = q
+        run = controlled_run(fmu_path, trace, model, inputs, trace.conditioned, heating, cooling, spinup_days,
+                             start_temperature)
+        if run is None:
+            q = ideal_control(model, trace, inputs, trace.conditioned, heating, cooling, None, spinup_days,
+                              start_temperature)
+            inputs[zone_variables("Q_hvac", len(zones))] = q
+    else:
+        run = None
     if held:
         notes.append(f"EnergyPlus cannot float {', '.join(held)} (out of its temperature bounds): held in "
                      f"[{heating:g}, {cooling:g}] C by ideal loads in both simulators, the other zones floating")
-    run = run_fmu(fmu_path, trace, model, inputs, spinup_days, start_temperature)
+    if run is None:
+        run = run_fmu(fmu_path, trace, model, inputs, spinup_days, start_temperature)
     if protocol["name"] == "ideal-loads":
         controlled = [zones.index(z) for z in trace.conditioned]
         T = run.T_ends[1:, controlled]
@@ -376,11 +424,12 @@ def compare(trace: Trace, building: BuildingSpec, settings: ModelSettings, fmu_p
         energy, monthly, hvac = energy_comparison(trace, run, np.arange(n) >= energy_skip)
         energy["band_miss_K"] = miss
     reference = trace.zone_frame("T", zones)[keep]
-    simulated = pd.DataFrame(run.T_means[keep], columns=zones, index=reference.index)
+    means = run.T_means
+    simulated = pd.DataFrame(means[keep], columns=zones, index=reference.index)
     columns = {"time": trace.data["time"].to_numpy()}
     for i, z in enumerate(zones):
         columns[f"T_eplus[{z}]"] = trace.data[f"T[{z}]"].to_numpy()
-        columns[f"T_fmu[{z}]"] = run.T_means[:, i]
+        columns[f"T_fmu[{z}]"] = means[:, i]
     columns["T_out"] = trace.data["T_out"].to_numpy()
     series = pd.DataFrame(columns)
     # Under ideal loads (and in held zones) the thermostat sets the swing of conditioned zones: only the others float.
