@@ -1344,7 +1344,7 @@ int bear_step_batch(bear_model *md, double dt, int copies, const double *t, cons
 #define BAND_TOLERANCE 1e-9 /* K: compare.BAND_TOLERANCE, how far past the band a zone left out may end */
 
 typedef struct {
-    double *b, *a, *rhs, *target, *more;
+    double *b, *a, *rhs, *target, *more, *d_air, *d_film; /* d_*: what one more W changes in z's air, films */
     int *idx;
     unsigned char *on;
 } band_work;
@@ -1432,16 +1432,17 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
                        occupants, internal_gains, 1, 0.0))
                 return 1;
         }
-        for (int j = 0; j < m; j++) {
-            double d = md->envelope ? md->z_end[air + j] - md->z[air + j] : 1.0;
-            for (int i = 0; i < m; i++)
-                w->b[(size_t)i * m + j] = rows[(size_t)i * width + j] * d;
-        }
-        for (int f = 0; f < md->n_in; f++) {
-            int j = md->films_air[f];
-            double d = md->z_end[films + f] - md->z[films + f];
-            for (int i = 0; i < m; i++)
-                w->b[(size_t)i * m + j] += rows[(size_t)i * width + m + f] * d;
+        for (int j = 0; j < m; j++)
+            w->d_air[j] = md->envelope ? md->z_end[air + j] - md->z[air + j] : 1.0;
+        for (int f = 0; f < md->n_in; f++)
+            w->d_film[f] = md->z_end[films + f] - md->z[films + f];
+        for (int i = 0; i < m; i++) { /* a row of rows at a time, read in its order */
+            const double *r = rows + (size_t)i * width;
+            double *b = w->b + (size_t)i * m;
+            for (int j = 0; j < m; j++)
+                b[j] = r[j] * w->d_air[j];
+            for (int f = 0; f < md->n_in; f++)
+                b[md->films_air[f]] += r[m + f] * w->d_film[f];
         }
         if (band_heat(md, free_t, controlled, heating, cooling, w, q))
             return 1;
@@ -1487,6 +1488,8 @@ static int band_alloc(bear_model *md, band_work *w, double **free_t)
     w->rhs = alloc((size_t)m, &bad);
     w->target = alloc((size_t)m, &bad);
     w->more = alloc((size_t)m, &bad);
+    w->d_air = alloc((size_t)m, &bad);
+    w->d_film = alloc((size_t)md->n_in, &bad);
     w->idx = bad ? NULL : malloc((size_t)m * sizeof *w->idx);
     w->on = bad ? NULL : malloc((size_t)m);
     *free_t = alloc((size_t)md->n, &bad);
@@ -1500,6 +1503,8 @@ static void band_free(band_work *w, double *free_t)
     free(w->rhs);
     free(w->target);
     free(w->more);
+    free(w->d_air);
+    free(w->d_film);
     free(w->idx);
     free(w->on);
     free(free_t);
