@@ -197,6 +197,7 @@ class FmuStepper:
         self._release = weakref.finalize(self, held.release)
         self._messages = held.messages
         self._fmu: FMU2Slave | None = None
+        self._state_buffer = ctypes.create_string_buffer(0)  # serialized_state's, grown on demand
         try:
             fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_path), unzipdir=held.folder),
                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
@@ -223,7 +224,11 @@ class FmuStepper:
                                               ctypes.POINTER(fmi2Real)]),
                            ("fmi2GetReal", [c_void_p, ctypes.POINTER(fmi2ValueReference), c_size_t,
                                             ctypes.POINTER(fmi2Real)]),
-                           ("fmi2DoStep", [c_void_p, fmi2Real, fmi2Real, ctypes.c_int])):
+                           ("fmi2DoStep", [c_void_p, fmi2Real, fmi2Real, ctypes.c_int]),
+                           ("fmi2GetFMUstate", [c_void_p, ctypes.POINTER(fmi2FMUstate)]),
+                           ("fmi2SerializedFMUstateSize", [c_void_p, fmi2FMUstate, ctypes.POINTER(c_size_t)]),
+                           ("fmi2SerializeFMUstate", [c_void_p, fmi2FMUstate, c_void_p, c_size_t]),
+                           ("fmi2FreeFMUstate", [c_void_p, ctypes.POINTER(fmi2FMUstate)])):
             f = dll[name]  # a function object of our own: FMPy's keeps its argtypes
             f.argtypes, f.restype = args, ctypes.c_int
             functions[name] = f
@@ -314,16 +319,28 @@ class FmuStepper:
 
     def get_state(self) -> bytes:
         """The FMU's complete state, serialised (restorable in any instance of the same FMU), with the time."""
-        state = fmi2FMUstate()
-        self._call("fmi2GetFMUstate", byref(state))
+        return np.float64(self.time).tobytes() + bytes(self.serialized_state())
+
+    def serialized_state(self) -> memoryview:
+        """The FMU's state as fmi2SerializeFMUstate writes it (no time): a view of a buffer that the next call
+        re-uses, through raw FMI calls (a controller reading the FMU at every step)."""
+        raw, state = self._raw, fmi2FMUstate()
+        status = raw["fmi2GetFMUstate"](self._c, byref(state))
+        if status > 1:
+            self._check("fmi2GetFMUstate", status)
         try:
             size = c_size_t()
-            self._call("fmi2SerializedFMUstateSize", state, byref(size))
-            buffer = ctypes.create_string_buffer(size.value)
-            self._call("fmi2SerializeFMUstate", state, buffer, size)
+            status = raw["fmi2SerializedFMUstateSize"](self._c, state, byref(size))
+            if status > 1:
+                self._check("fmi2SerializedFMUstateSize", status)
+            if len(self._state_buffer) < size.value:
+                self._state_buffer = ctypes.create_string_buffer(size.value)
+            status = raw["fmi2SerializeFMUstate"](self._c, state, self._state_buffer, size)
+            if status > 1:
+                self._check("fmi2SerializeFMUstate", status)
         finally:
-            self._call("fmi2FreeFMUstate", byref(state))
-        return np.float64(self.time).tobytes() + buffer.raw
+            raw["fmi2FreeFMUstate"](self._c, byref(state))
+        return memoryview(self._state_buffer)[:size.value]
 
     def set_state(self, data: bytes) -> None:
         """Restore a state from get_state (time included)."""

@@ -62,11 +62,12 @@ def is_c_runtime(fmu_path: str | os.PathLike[str]) -> bool:
     return head.decode("utf-8", "replace").splitlines()[:1] == [CONFIG_HEADER]
 
 
-def state_vector(state: bytes) -> np.ndarray:
-    """The model's state x (n_x, degC; a read-only view) in a serialised FMU state of this runtime (fmi2_c.c's
-    format: magic, version, ..., n_x at byte 48, x from byte 80); ValueError for any other state."""
-    if state[:8] != STATE_MAGIC or struct.unpack_from("=I", state, 8)[0] != STATE_VERSION:
-        raise ValueError(f"not a c-runtime FMU state of version {STATE_VERSION} (it opens with {state[:12]!r})")
+def state_vector(state: bytes | memoryview) -> np.ndarray:
+    """The model's state x (n_x, degC; a view) in a serialised FMU state of this runtime (fmi2_c.c's format:
+    magic, version, ..., n_x at byte 48, x from byte 80); ValueError for any other state."""
+    if bytes(state[:8]) != STATE_MAGIC or struct.unpack_from("=I", state, 8)[0] != STATE_VERSION:
+        raise ValueError(f"not a c-runtime FMU state of version {STATE_VERSION} (it opens with "
+                         f"{bytes(state[:12])!r})")
     n_x = struct.unpack_from("=I", state, 48)[0]
     return np.frombuffer(state, dtype=np.float64, count=n_x, offset=STATE_HEAD)
 

@@ -102,11 +102,13 @@ def test_the_c_controller_equals_the_numpy_reference_and_holds_the_band(building
 
 
 @pytest.mark.parametrize("physics", ["envelope", "paper"])
-def test_the_controller_stepping_with_the_c_fmu_gives_the_two_pass_run(physics):
+def test_the_controller_stepping_with_the_c_fmu_gives_the_two_pass_run(physics, monkeypatch):
     """`controlled_run` (the heat of each step from the c FMU's own state, the FMU stepped once a step) gives the
     heat and temperatures of the controller's own pass followed by the FMU's run on its heat, to round-off; a
-    pythonfmu FMU is left to the two passes (None)."""
+    building below LOCKSTEP_MIN_ENTRIES and a pythonfmu FMU are left to the two passes (None)."""
     from fmu_build import fmu_for
+
+    from bear_fmu.validation import compare as compare_module
 
     building = "OfficeSmall"
     model = _model(building, physics)
@@ -118,6 +120,8 @@ def test_the_controller_stepping_with_the_c_fmu_gives_the_two_pass_run(physics):
     two = inputs.copy()
     two[zone_variables("Q_hvac", m)] = q
     reference = run_fmu(fmu, trace, model, two, spinup_days=1)
+    assert controlled_run(fmu, trace, model, inputs.copy(), trace.conditioned, HEATING, COOLING) is None  # small
+    monkeypatch.setattr(compare_module, "LOCKSTEP_MIN_ENTRIES", 0)
     one = controlled_run(fmu, trace, model, inputs.copy(), trace.conditioned, HEATING, COOLING, spinup_days=1)
     scale = np.abs(reference.q_hvac).max()
     assert scale > 100.0 and (reference.q_hvac < -1.0).any()

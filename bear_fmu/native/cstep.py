@@ -11,6 +11,7 @@ import importlib.machinery
 import os
 import warnings
 import weakref
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
@@ -75,6 +76,7 @@ def c_library() -> ctypes.CDLL | None:
     lib.bear_ideal_heat.argtypes = [ctypes.c_void_p, _D, _D, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                                     ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, _D, _D,
                                     ctypes.c_void_p]
+    lib.bear_n_states.argtypes = [ctypes.c_void_p]
     lib.bear_people_heat.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, ctypes.c_void_p]
     lib.bear_env_step.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
     lib.bear_vector.argtypes = [ctypes.c_void_p, _D, ctypes.c_void_p, _D, _D, _D, _D, _D, ctypes.c_void_p, _D,
@@ -211,22 +213,34 @@ class CKernel:
             raise ValueError(self.error())
         return q
 
-    def ideal_heat(self, dt: float, t: float, x: np.ndarray, site: np.ndarray, q_other: np.ndarray,
-                   occupants: np.ndarray, internal_gains: bool, rows: np.ndarray, controlled: np.ndarray,
-                   heating: float, cooling: float) -> np.ndarray:
-        """The ideal controller's heat (m, W) of one step of dt s from state x (n, degC) at t s, as `ideal_loads`'s
-        step (active) gives it, x unchanged and no step taken (bear_step.h's bear_ideal_heat)."""
-        m = len(q_other)
+    def ideal_heat(self, dt: float, t: np.ndarray, site: np.ndarray, q_other: np.ndarray, occupants: np.ndarray,
+                   internal_gains: bool, rows: np.ndarray, controlled: np.ndarray, heating: float,
+                   cooling: float) -> Callable[[int, np.ndarray], np.ndarray]:
+        """heat(k, x): the ideal controller's heat (m, W; a buffer re-used by the next call) of step k from state x
+        (n, degC, C-contiguous float64) as `ideal_loads`'s step k (active) gives it, x unchanged and no step taken
+        (bear_step.h's bear_ideal_heat); the tables as `ideal_loads` takes them, made C-contiguous once here."""
+        steps, m = np.shape(q_other)
         q = np.empty(m)
-        arrays = [_doubles(x, (len(x),)), _doubles(site, (6,)), _doubles(q_other, (m,)), _doubles(occupants, (m,)),
-                  _doubles(rows, (m, np.shape(rows)[1])),
-                  np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8)]
-        x_c, site_c, q_other_c, occ_c, b_c, controlled_c = arrays
-        if self.lib.bear_ideal_heat(self.ptr, dt, float(t), x_c.ctypes.data, site_c.ctypes.data, q_other_c.ctypes.data,
-                                    occ_c.ctypes.data, bool(internal_gains), b_c.ctypes.data,
-                                    controlled_c.ctypes.data, float(heating), float(cooling), q.ctypes.data):
-            raise ValueError(self.error())
-        return q
+        t_c, site_c, q_other_c, occ_c, b_c = (_doubles(t, (steps,)), _doubles(site, (steps, 6)),
+                                              _doubles(q_other, (steps, m)), _doubles(occupants, (steps, m)),
+                                              _doubles(rows, (m, np.shape(rows)[1])))
+        controlled_c = np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8)
+        fn, ptr, gains = self.lib.bear_ideal_heat, self.ptr, bool(internal_gains)
+        site_at, q_at, occ_at = site_c.ctypes.data, q_other_c.ctypes.data, occ_c.ctypes.data
+        rows_at, flags_at, q_out = b_c.ctypes.data, controlled_c.ctypes.data, q.ctypes.data
+        n, row = self.lib.bear_n_states(ptr), 8 * m
+
+        def heat(k: int, x: np.ndarray) -> np.ndarray:
+            if not 0 <= k < steps or x.shape != (n,) or x.dtype != np.float64 or not x.flags.c_contiguous:
+                raise ValueError(f"ideal heat of step {k} (0..{steps - 1}) from a state of shape {x.shape}, "
+                                 f"{x.dtype}: needs C-contiguous float64 ({n},)")
+            if fn(ptr, dt, t_c[k], x.ctypes.data, site_at + 48 * k, q_at + row * k, occ_at + row * k, gains, rows_at,
+                  flags_at, float(heating), float(cooling), q_out):
+                raise ValueError(self.error())
+            return q
+
+        heat.keep = (t_c, site_c, q_other_c, occ_c, b_c, controlled_c, q)  # the tables the addresses point into
+        return heat
 
     def transition(self, dt: float, n: int, size: int) -> np.ndarray:
         """F (n, size) of a step of dt s as the C step computes it."""

@@ -32,9 +32,9 @@ through the FMU, and the temperatures and energy reported are the FMU run's. The
 numpy here (`_band_heat`, the reference) and C where the C step is built (bear_step.c's bear_ideal_loads, the
 same operations: tests/test_ideal_control.py); the FMU is stepped through the table with raw FMI calls
 (`bear_fmu.fmu.simulate_steps`, the run FMPy's simulate_fmu makes of it). With a c-runtime FMU and the C step
-built, the controller steps with the FMU instead (`controlled_run`): each step's heat from the FMU's own state
-(its serialised x), so that the building is stepped once a step (by the FMU), not twice; the same heat to
-round-off.
+built, the controller of a large building steps with the FMU instead (`controlled_run`, LOCKSTEP_MIN_ENTRIES):
+each step's heat from the FMU's own state (its serialised x), so that the building is stepped once a step (by
+the FMU), not twice; the same heat to round-off.
 """
 
 from __future__ import annotations
@@ -61,6 +61,12 @@ SCHEDULED_PHYSICS = ("envelope",)  # physics whose FMU plays the building's own 
 TEMPERATURE_METRICS = ("rmse", "mae", "bias", "max_abs")
 SITE_INPUTS = tuple(SITE_COLUMNS)  # the trace's site columns: the FMU's weather and activity inputs, same names
 BAND_TOLERANCE = 1e-9  # K: how far past the band a zone left out of the ideal controller's solve may end
+# Entries of a building's compact transition (n x (2n + 4)) from which the controller steps with the FMU: from
+# about 2 MB, beyond a core's L2 cache, the product saved costs more than the 30 to 40 us a step of Python that
+# stepping together adds (a year of ideal loads at 900 s in two passes / in one, side by side: OfficeSmall, 76
+# states, 1.0..1.4 / 1.7..2.3 s; OfficeMedium, 230 states, 4.1..4.4 / 3.9..5.0 s; SchoolPrimary, 387 states,
+# 7.0..7.8 / 6.1..6.5 s; OutPatientHealthCare, 1,875 states, about 330 / 140 s).
+LOCKSTEP_MIN_ENTRIES = 250_000
 
 
 def zone_variables(field_name: str, m: int) -> list[str]:
@@ -201,12 +207,13 @@ def controlled_run(fmu_path: Path, trace: Trace, model: BuildingModel, inputs: p
                    start_temperature: float | None = None) -> FmuRun | None:
     """`ideal_control` and `run_fmu` in one pass: the FMU stepped through the input table with, at every step, the
     ideal controller's heat (bear_ideal_heat, `ideal_control`'s step) from the FMU's own state; None unless the
-    FMU is the c runtime's and the C step is built."""
+    FMU is the c runtime's, the C step is built and the building is large enough to gain (LOCKSTEP_MIN_ENTRIES)."""
     from fmu_build.c_runtime import is_c_runtime, state_vector
 
     from bear_fmu.fmu import simulate_steps
 
-    if not is_c_runtime(fmu_path):
+    n = model.n_states
+    if n * (2 * n + 4) < LOCKSTEP_MIN_ENTRIES or not is_c_runtime(fmu_path):
         return None
     zones = model.zone_names
     m = model.n_zones
@@ -214,25 +221,25 @@ def controlled_run(fmu_path: Path, trace: Trace, model: BuildingModel, inputs: p
                         spinup_days, "auto")
     if not isinstance(native.step, CStep):
         return None
-    kernel, rows = native.step.kernel, np.ascontiguousarray(native.step.response_rows)
-    flags = np.array([z in set(conditioned) for z in zones], dtype=np.uint8)
+    flags = np.array([z in set(conditioned) for z in zones])
+    heat = native.step.kernel.ideal_heat(trace.step, native.time, native.weather, native.q_other, native.occupants,
+                                         native.gains, native.step.response_rows, flags, heating, cooling)
     q = np.zeros((len(inputs), m))
 
     def control(k: int, fmu) -> np.ndarray:
         """Step k's heat (W per zone) from the FMU's state before it."""
-        x = state_vector(fmu.get_state()[8:])  # get_state's first 8 bytes: its time
-        if len(x) != model.n_states:
-            raise ValueError(f"the FMU's state has {len(x)} entries, the model {model.n_states}: not its FMU")
-        q[k] = kernel.ideal_heat(trace.step, native.time[k], x, native.weather[k], native.q_other[k],
-                                 native.occupants[k], native.gains, rows, flags, heating, cooling)
+        x = state_vector(fmu.serialized_state())
+        if len(x) != n:
+            raise ValueError(f"the FMU's state has {len(x)} entries, the model {n}: not its FMU")
+        q[k] = heat(k, x)
         return q[k]
 
-    n = len(trace.data)
+    rows = len(trace.data)
     start_values = fmu_start_values(trace, zones, model.settings.physics, spinup_days, start_temperature)
-    heat = zone_variables("Q_hvac", m)
-    T = simulate_steps(fmu_path, inputs, trace.step, start_values, zone_variables("T", m), control, heat)
-    inputs[heat] = q
-    return FmuRun(zones, T[-(n + 1):], q[-n:])
+    hvac = zone_variables("Q_hvac", m)
+    T = simulate_steps(fmu_path, inputs, trace.step, start_values, zone_variables("T", m), control, hvac)
+    inputs[hvac] = q
+    return FmuRun(zones, T[-(rows + 1):], q[-rows:])
 
 
 def _band_heat(free: np.ndarray, b: np.ndarray, controlled: np.ndarray, heating: float, cooling: float) -> np.ndarray:
