@@ -129,3 +129,18 @@ def test_the_controller_stepping_with_the_c_fmu_gives_the_two_pass_run(physics, 
     assert np.abs(one.T_ends - reference.T_ends).max() <= 1e-9
     python_fmu = fmu_for(model.building, resolve_weather(CITY).path, model.settings, runtime="pythonfmu")
     assert controlled_run(python_fmu, trace, model, inputs.copy(), trace.conditioned, HEATING, COOLING) is None
+
+
+def test_a_controlled_input_that_is_no_column_of_the_table_is_refused():
+    """simulate_steps' controller in the loop: an input it names that the table lacks is refused before the FMU
+    is instantiated, the name and the table's columns in the message."""
+    from fmu_build import fmu_for
+
+    from bear_fmu.fmu import simulate_steps
+
+    model = _model("OfficeSmall", "paper")
+    trace = _trace(model)
+    inputs = fmu_inputs(trace, model.zone_names, "paper", np.zeros((len(trace.data), model.n_zones)))
+    fmu = fmu_for(model.building, resolve_weather(CITY).path, model.settings, runtime="c")
+    with pytest.raises(ValueError, match=r"controlled inputs \['zone\[1\]\.Q_heat'\] are no columns.*T_out"):
+        simulate_steps(fmu, inputs, STEP, controlled=["zone[1].Q_heat"], control=lambda k, stepper: np.zeros(1))
