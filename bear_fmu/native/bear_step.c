@@ -44,6 +44,14 @@ typedef struct {
     unsigned long used;
 } cached;
 
+/* The ideal controller's workspace (band_ready): the zones' response b and its solve (m x m), what one more W
+ * changes in z's air and films, the free end state (n). */
+typedef struct {
+    double *b, *a, *rhs, *target, *more, *d_air, *d_film, *free_t;
+    int *idx;
+    unsigned char *on;
+} band_work;
+
 /* A sparse matrix in compressed rows, as block.py's _csr writes it. */
 typedef struct {
     const int32_t *indptr, *indices;
@@ -89,6 +97,7 @@ struct bear_model {
     double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state; the
                                                * ideal step's heated change of zc and its product too */
     cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE], ramp_cache[PADE_CACHE];
+    band_work band; /* allocated on the controller's first use */
     unsigned long clock;
 };
 
@@ -422,10 +431,26 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
     return md;
 }
 
+static void band_release(band_work *w)
+{
+    free(w->b);
+    free(w->a);
+    free(w->rhs);
+    free(w->target);
+    free(w->more);
+    free(w->d_air);
+    free(w->d_film);
+    free(w->free_t);
+    free(w->idx);
+    free(w->on);
+    memset(w, 0, sizeof *w);
+}
+
 void bear_close(bear_model *md)
 {
     if (md == NULL)
         return;
+    band_release(&md->band);
     for (int i = 0; i < MODAL_CACHE; i++)
         free(md->modal_cache[i].a);
     for (int i = 0; i < PADE_CACHE; i++) {
@@ -1343,12 +1368,6 @@ int bear_step_batch(bear_model *md, double dt, int copies, const double *t, cons
 
 #define BAND_TOLERANCE 1e-9 /* K: compare.BAND_TOLERANCE, how far past the band a zone left out may end */
 
-typedef struct {
-    double *b, *a, *rhs, *target, *more, *d_air, *d_film; /* d_*: what one more W changes in z's air, films */
-    int *idx;
-    unsigned char *on;
-} band_work;
-
 /* compare._band_heat: q (m, W) putting the controlled zones at the band's nearest bound where their free end-of-step
  * temperature leaves it, the zones out of band solved together on b (m x m, degC per W), re-checking the others
  * until none is out. */
@@ -1403,9 +1422,10 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
  * of the compact vector. */
 static int ideal_step(bear_model *md, double dt, double t, double *x, const double *site, const double *q_other,
                       const double *occupants, int internal_gains, const double *rows,
-                      const unsigned char *controlled, double heating, double cooling, int on, int advance,
-                      band_work *w, double *free_t, double *q)
+                      const unsigned char *controlled, double heating, double cooling, int on, int advance, double *q)
 {
+    band_work *w = &md->band;
+    double *free_t = w->free_t;
     int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR], films = md->off[BEAR_BLOCK_FILMS];
     int width = m + md->n_c, failed;
     const double *ft = transposed(md, dt, &failed);
@@ -1479,9 +1499,12 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     return 0;
 }
 
-/* The controller's scratch for m zones and n states; 1 (the error set) if out of memory. */
-static int band_alloc(bear_model *md, band_work *w, double **free_t)
+/* The controller's workspace, allocated on first use; 1 (the error set) if out of memory. */
+static int band_ready(bear_model *md)
 {
+    band_work *w = &md->band;
+    if (w->b != NULL)
+        return 0;
     int m = md->m, bad = 0;
     w->b = alloc((size_t)m * m, &bad);
     w->a = alloc((size_t)m * m, &bad);
@@ -1490,24 +1513,13 @@ static int band_alloc(bear_model *md, band_work *w, double **free_t)
     w->more = alloc((size_t)m, &bad);
     w->d_air = alloc((size_t)m, &bad);
     w->d_film = alloc((size_t)md->n_in, &bad);
-    w->idx = bad ? NULL : malloc((size_t)m * sizeof *w->idx);
-    w->on = bad ? NULL : malloc((size_t)m);
-    *free_t = alloc((size_t)md->n, &bad);
-    return bad || w->idx == NULL || w->on == NULL ? fail(md, "out of memory") : 0;
-}
-
-static void band_free(band_work *w, double *free_t)
-{
-    free(w->b);
-    free(w->a);
-    free(w->rhs);
-    free(w->target);
-    free(w->more);
-    free(w->d_air);
-    free(w->d_film);
-    free(w->idx);
-    free(w->on);
-    free(free_t);
+    w->free_t = alloc((size_t)md->n, &bad);
+    w->idx = malloc((size_t)m * sizeof *w->idx);
+    w->on = malloc((size_t)m);
+    if (!bad && w->idx != NULL && w->on != NULL)
+        return 0;
+    band_release(w);
+    return fail(md, "out of memory");
 }
 
 int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, double *x, const double *site,
@@ -1521,14 +1533,11 @@ int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, doub
         return 1;
     if (steps < 0)
         return fail(md, "an ideal-loads run of %d steps", steps);
-    band_work w;
-    double *free_t;
-    int status = band_alloc(md, &w, &free_t);
+    int status = band_ready(md);
     for (int k = 0; k < steps && !status; k++)
         status = ideal_step(md, dt, t[k], x, site + (size_t)k * 6, q_other + (size_t)k * m,
                             occupants ? occupants + (size_t)k * m : NULL, internal_gains, rows, controlled,
-                            heating, cooling, active[k], 1, &w, free_t, q + (size_t)k * m);
-    band_free(&w, free_t);
+                            heating, cooling, active[k], 1, q + (size_t)k * m);
     return status;
 }
 
@@ -1539,12 +1548,7 @@ int bear_ideal_heat(bear_model *md, double dt, double t, const double *x, const 
     md->error[0] = '\0';
     if (check_dt(md, dt))
         return 1;
-    band_work w;
-    double *free_t;
     /* ideal_step reads x and, not advancing, leaves it as it was */
-    int status = band_alloc(md, &w, &free_t) ||
-                 ideal_step(md, dt, t, (double *)x, site, q_other, occupants, internal_gains, rows, controlled, heating,
-                            cooling, 1, 0, &w, free_t, q);
-    band_free(&w, free_t);
-    return status;
+    return band_ready(md) || ideal_step(md, dt, t, (double *)x, site, q_other, occupants, internal_gains, rows,
+                                        controlled, heating, cooling, 1, 0, q);
 }

@@ -201,11 +201,9 @@ class CKernel:
         steps, m = np.shape(q_other)
         q = np.empty((steps, m))
         x = np.array(x, dtype=np.float64)  # the C loop leaves its last state there
-        arrays = [_doubles(t, (steps,)), _doubles(site, (steps, 6)), _doubles(q_other, (steps, m)),
-                  _doubles(occupants, (steps, m)), _doubles(rows, (m, np.shape(rows)[1])),
-                  np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8),
-                  np.ascontiguousarray(np.broadcast_to(active, (steps,)), dtype=np.uint8)]
-        t_c, site_c, q_other_c, occ_c, b_c, controlled_c, active_c = arrays
+        t_c, site_c, q_other_c, occ_c, b_c, controlled_c = _controller_tables(t, site, q_other, occupants, rows,
+                                                                              controlled)
+        active_c = np.ascontiguousarray(np.broadcast_to(active, (steps,)), dtype=np.uint8)
         if self.lib.bear_ideal_loads(self.ptr, dt, steps, t_c.ctypes.data, x.ctypes.data, site_c.ctypes.data,
                                      q_other_c.ctypes.data, occ_c.ctypes.data, bool(internal_gains),
                                      b_c.ctypes.data, controlled_c.ctypes.data, float(heating), float(cooling),
@@ -221,10 +219,8 @@ class CKernel:
         (bear_step.h's bear_ideal_heat); the tables as `ideal_loads` takes them, made C-contiguous once here."""
         steps, m = np.shape(q_other)
         q = np.empty(m)
-        t_c, site_c, q_other_c, occ_c, b_c = (_doubles(t, (steps,)), _doubles(site, (steps, 6)),
-                                              _doubles(q_other, (steps, m)), _doubles(occupants, (steps, m)),
-                                              _doubles(rows, (m, np.shape(rows)[1])))
-        controlled_c = np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8)
+        tables = _controller_tables(t, site, q_other, occupants, rows, controlled)
+        t_c, site_c, q_other_c, occ_c, b_c, controlled_c = tables
         fn, ptr, gains = self.lib.bear_ideal_heat, self.ptr, bool(internal_gains)
         site_at, q_at, occ_at = site_c.ctypes.data, q_other_c.ctypes.data, occ_c.ctypes.data
         rows_at, flags_at, q_out = b_c.ctypes.data, controlled_c.ctypes.data, q.ctypes.data
@@ -239,7 +235,7 @@ class CKernel:
                 raise ValueError(self.error())
             return q
 
-        heat.keep = (t_c, site_c, q_other_c, occ_c, b_c, controlled_c, q)  # the tables the addresses point into
+        heat.keep = (tables, q)  # what the addresses point into
         return heat
 
     def transition(self, dt: float, n: int, size: int) -> np.ndarray:
@@ -248,6 +244,15 @@ class CKernel:
         if self.lib.bear_transition(self.ptr, dt, f.ctypes.data):
             raise ValueError(self.error())
         return f
+
+
+def _controller_tables(t, site, q_other, occupants, rows, controlled) -> tuple[np.ndarray, ...]:
+    """The ideal controller's tables as the C loop reads them: t (steps), site (steps, 6), q_other and occupants
+    (steps, m), rows (m, m + films) C-contiguous float64, controlled (m) uint8; copies only where needed."""
+    steps, m = np.shape(q_other)
+    return (_doubles(t, (steps,)), _doubles(site, (steps, 6)), _doubles(q_other, (steps, m)),
+            _doubles(occupants, (steps, m)), _doubles(rows, (m, np.shape(rows)[1])),
+            np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8))
 
 
 def _address(a: np.ndarray | None) -> int | None:
