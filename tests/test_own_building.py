@@ -165,19 +165,44 @@ def test_own_epjson_in_the_environment(denver: Path) -> None:
     np.testing.assert_allclose(observations[0], observations[1], rtol=1e-9, atol=1e-9)
 
 
-def test_a_face_without_wind_has_still_air(denver: Path) -> None:
-    """The raised floor is NoWind: its exterior film is the one at zero wind and TARP's forced part is zero;
-    the walls, WindExposed, have forced convection and a stronger film."""
+def test_ashrae_models_give_the_standard_s_energyplus(denver: Path) -> None:
+    """The models are the standard's: EnergyPlus on 600 and 900 gives the annual heating and cooling of the
+    standard's own EnergyPlus results (run.STANDARD_ENERGYPLUS) to 2 %; through the envelope FMU both cases' loads
+    are inside the acceptance criteria and within 10 % of EnergyPlus's."""
+    import run  # validation/ashrae140/run.py
+
+    for case in ("600", "900"):
+        rows = {r["metric"]: r for r in run.case_rows(case, ("envelope",), "c")}
+        for metric in ("heating_MWh", "cooling_MWh"):
+            r = rows[metric]
+            assert r["energyplus"] == pytest.approx(r["standard_energyplus"], rel=0.02), (case, metric)
+            low, high = run.RANGES[case][metric]
+            assert low <= r["envelope"] <= high, (case, metric)
+            assert r["envelope"] == pytest.approx(r["energyplus"], rel=0.10), (case, metric)
+
+
+def test_a_face_without_wind_has_still_air(tmp_path: Path, denver: Path) -> None:
+    """The raised floor is NoWind: its exterior film is the one at zero wind, under the model's DOE-2 (films fixed:
+    no forced part) and under TARP (its forced part zero); the walls, WindExposed, have a stronger film, under
+    TARP with forced convection that follows the hour's wind."""
     from bear_fmu.energyplus.envelope import load_envelope_building
     from bear_fmu.model.envelope import EnvelopeData, outside_film
+    from bear_fmu.model.exterior import ROUGHNESS, doe2_film
 
-    spec = load_envelope_building(str(FREE_FLOAT), str(denver), progress=False)
-    elements = EnvelopeData.from_dict(spec.extra["envelope"]).elements
-    floor = next(e for e in elements if e.name == "ZONE FLOOR")
-    assert floor.kind == "exterior" and floor.forced_film == 0.0
-    assert floor.outside_resistance == pytest.approx(outside_film(0.0, floor.emissivity_out))
-    walls = [e for e in elements if e.kind == "exterior" and e.position == "wall"]
-    assert walls and all(w.forced_film > 0.0 and w.outside_resistance < floor.outside_resistance for w in walls)
+    tarp = models.case_model("600FF")
+    tarp["SurfaceConvectionAlgorithm:Outside"] = {"SurfaceConvectionAlgorithm:Outside 1": {"algorithm": "TARP"}}
+    (tmp_path / "600FF-TARP.epJSON").write_text(json.dumps(tarp))
+    for model, algorithm in ((FREE_FLOAT, "DOE-2"), (tmp_path / "600FF-TARP.epJSON", "TARP")):
+        spec = load_envelope_building(str(model), str(denver), progress=False)
+        elements = EnvelopeData.from_dict(spec.extra["envelope"]).elements
+        floor = next(e for e in elements if e.name == "ZONE FLOOR")
+        assert floor.kind == "exterior" and floor.forced_film == (0.0 if algorithm == "TARP" else None)
+        still = (doe2_film(ROUGHNESS["rough"], 0.0, floor.emissivity_out, -1.0) if algorithm == "DOE-2"
+                 else outside_film(0.0, floor.emissivity_out))
+        assert floor.outside_resistance == pytest.approx(still), algorithm
+        walls = [e for e in elements if e.kind == "exterior" and e.position == "wall"]
+        assert walls and all(w.outside_resistance < floor.outside_resistance for w in walls), algorithm
+        assert all((w.forced_film is not None and w.forced_film > 0.0) == (algorithm == "TARP") for w in walls)
 
 
 def test_overhang_shades_the_windows(denver: Path) -> None:

@@ -104,8 +104,10 @@ def _base() -> dict[str, Any]:
         "Site:GroundTemperature:BuildingSurface": {"GROUND 10 C": {
             f"{m}_ground_temperature": 10.0 for m in ("january", "february", "march", "april", "may", "june", "july",
                                                       "august", "september", "october", "november", "december")}},
+        # The standard leaves the films to the program: EnergyPlus's default algorithms (TARP inside, DOE-2 outside),
+        # with which EnergyPlus gives the standard's own EnergyPlus results (run.py's STANDARD_ENERGYPLUS).
         "SurfaceConvectionAlgorithm:Inside": {"SurfaceConvectionAlgorithm:Inside 1": {"algorithm": "TARP"}},
-        "SurfaceConvectionAlgorithm:Outside": {"SurfaceConvectionAlgorithm:Outside 1": {"algorithm": "TARP"}},
+        "SurfaceConvectionAlgorithm:Outside": {"SurfaceConvectionAlgorithm:Outside 1": {"algorithm": "DOE-2"}},
         "ScheduleTypeLimits": {"ANY NUMBER": {}},
         "Schedule:Constant": {"ALWAYS ON": {"schedule_type_limits_name": "ANY NUMBER", "hourly_value": 1.0}},
         "Material": {name: {"roughness": r, "thickness": t, "conductivity": k, "density": rho, "specific_heat": c,

@@ -68,6 +68,14 @@ RANGES = {
     "900FF": {"T_max": (43.3, 46.0), "T_min": (0.6, 2.2), "T_mean": (24.5, 25.7)},
     "950FF": {"T_max": (36.1, 37.1), "T_min": (-13.4, -12.5), "T_mean": (14.4, 15.0)},
 }
+# EnergyPlus's annual heating and cooling (MWh) among ASHRAE 140-2020's example results (its informative Annex B8,
+# Tables B8-1 and B8-2): what EnergyPlus gives on a faithful model of each case, a check of the models themselves.
+STANDARD_ENERGYPLUS = {
+    "600": (4.324, 6.027), "610": (4.375, 4.333), "620": (4.485, 4.060), "630": (4.784, 2.836),
+    "640": (2.662, 5.763), "650": (0.0, 4.817), "900": (1.664, 2.489), "910": (1.956, 1.383),
+    "920": (3.337, 2.731), "930": (3.994, 1.919), "940": (1.067, 2.424), "950": (0.0, 0.707),
+    "960": (2.689, 0.907),
+}
 BASIC = ("600", "900", "600FF", "900FF")  # the issue's ten ranged metrics
 LOADS = ("heating_MWh", "cooling_MWh", "peak_heating_kW", "peak_cooling_kW")
 FREE_FLOAT = ("T_max", "T_min", "T_mean")
@@ -234,8 +242,9 @@ def case_rows(case: str, physics: tuple[str, ...], runtime: str, cache: bool = T
         q = np.asarray(run["q_W"])
         ours[p] = metrics(run["T"], *((None, None) if "heating_W" not in eplus else
                                       (np.maximum(q, 0.0).tolist(), np.maximum(-q, 0.0).tolist())))
+    standard = dict(zip(("heating_MWh", "cooling_MWh"), STANDARD_ENERGYPLUS.get(case, ())))
     return [{"case": case, "metric": m, "energyplus": reference[m], "range": RANGES.get(case, {}).get(m),
-             **{p: ours[p][m] for p in physics}} for m in reference]
+             "standard_energyplus": standard.get(m), **{p: ours[p][m] for p in physics}} for m in reference]
 
 
 def _verdict(value: float, low_high: tuple[float, float] | None) -> str:
@@ -246,20 +255,23 @@ def _verdict(value: float, low_high: tuple[float, float] | None) -> str:
 
 
 def markdown(rows: list[dict[str, Any]], physics: tuple[str, ...], command: str) -> str:
-    """The committed table: per case and metric EnergyPlus, each physics (difference to EnergyPlus) and verdicts."""
-    head = ("| case | metric | range | EnergyPlus | " + " | ".join(f"{p} | {p} vs E+" for p in physics)
-            + " |")
+    """The committed table: per case and metric EnergyPlus (and the standard's EnergyPlus result), each physics
+    (difference to EnergyPlus) and verdicts."""
+    head = ("| case | metric | range | E+ in the standard | EnergyPlus | "
+            + " | ".join(f"{p} | {p} vs E+" for p in physics) + " |")
     lines = ["# ASHRAE Standard 140 envelope cases: the FMU against EnergyPlus 25.2 and the standard's ranges", "",
              f"Reproduce: `{command}` (EnergyPlus's years cached; see README.md). Weather: 725650TYCST.epw "
              "(Denver). Energy in MWh, peaks in kW (hourly), temperatures in degC; 'vs E+': the difference, in % of "
              "EnergyPlus's for energy and peaks, in K for temperatures; 'in'/'out': against the range where given "
              "(annual loads: ASHRAE 140-2020's acceptance criteria; free-floating temperatures: its reference "
-             "programs' range).",
-             "", head, "|" + "---|" * (4 + 2 * len(physics))]
+             "programs' range); 'E+ in the standard': EnergyPlus's annual loads among the standard's example "
+             "results (its Annex B8), for the models themselves.",
+             "", head, "|" + "---|" * (5 + 2 * len(physics))]
     for r in rows:
         temperature = r["metric"].startswith("T_")
         rng = "" if r["range"] is None else f"{r['range'][0]:g} to {r['range'][1]:g}"
-        cells = [r["case"], r["metric"], rng, f"{r['energyplus']:.2f}"]
+        standard = r.get("standard_energyplus")
+        cells = [r["case"], r["metric"], rng, "" if standard is None else f"{standard:.2f}", f"{r['energyplus']:.2f}"]
         for p in physics:
             v = r[p]
             if temperature:
@@ -283,6 +295,13 @@ def markdown(rows: list[dict[str, Any]], physics: tuple[str, ...], command: str)
         lines.append(f"- {p}: {inside(p)}; annual loads within 10 % of EnergyPlus's: {within} of {len(energy)} "
                      "(loads above 0.05 MWh)")
     lines.append(f"- EnergyPlus itself: {inside('energyplus')}")
+    published = [r for r in rows if r.get("standard_energyplus") and r["standard_energyplus"] > 0.05]
+    if published:
+        off = [(100 * (r["energyplus"] / r["standard_energyplus"] - 1), r) for r in published]
+        close = sum(1 for d, _ in off if abs(d) <= 2.0)
+        far = ", ".join(f"{r['case']} {r['metric'].split('_')[0]} {d:+.1f} %" for d, r in off if abs(d) > 2.0)
+        lines.append(f"- EnergyPlus on these models against the standard's EnergyPlus results: {close} of "
+                     f"{len(published)} annual loads within 2 %" + (f" (beyond: {far})" if far else ""))
     return "\n".join(lines) + "\n"
 
 
