@@ -2,16 +2,22 @@
 
 `python validation/ashrae140/run.py [--cases 600,900] [--physics envelope,paper,classic] [--runtime c]` runs each
 case's model (validation/ashrae140/models, from `models.py`) in EnergyPlus 25.2 once (its hourly zone temperature
-and ideal loads read by name from its SQLite output, cached per model, weather, EnergyPlus version and this code),
-then steps the FMU of each physics through the year at EnergyPlus's 15-minute timestep, its embedded weather on:
-an ideal controller holds the conditioned zone in the case's hourly band, through the FMU itself (state saved,
+and ideal loads, and its site weather at each timestep, read by name from its SQLite output, cached per model,
+weather, EnergyPlus version and this code), then steps the FMU of each physics through the year at EnergyPlus's
+15-minute timestep on the weather EnergyPlus used: its site outdoor temperature, ground temperature and light of
+each timestep, the value at the timestep's end and linear in between, so that the FMU holds each step's mean (the
+FMU's embedded weather puts the file's hour-h row at (h - 1):00, BEAR's convention: an hour before EnergyPlus's
+outdoor temperature of that row, half an hour before the middle of the hour its light is the mean of). An ideal
+controller holds the conditioned zone in the case's hourly band, through the FMU itself (state saved,
 a free step, a step with a probe heat, and the state restored: the heat that puts the zone's end-of-step
 temperature on the band's bound, the step being affine in the heat). The FMU first runs the 25 days before
 1 January (the year's December, the weather being cyclic), as a warm-up; the year's energy is over all of it.
 
 Metrics as the standard reports them: annual heating and cooling (MWh), peak hourly heating and cooling (kW),
-free-float hourly maximum, minimum and mean zone temperature (degC). Ranges: ASHRAE 140-2020's, for the cases
-the issue lists them (600, 900, 600FF, 900FF); the other cases are compared with EnergyPlus only.
+free-float hourly maximum, minimum and mean zone temperature (degC); the FMU's hourly temperature is the mean of its
+states at the hour's four step ends, as EnergyPlus's hourly zone mean air temperature is of its timesteps' (each
+the zone's temperature at the timestep's end, when one system timestep spans it). Ranges: ASHRAE 140-2020's, for
+the cases the issue lists them (600, 900, 600FF, 900FF); the other cases are compared with EnergyPlus only.
 """
 
 from __future__ import annotations
@@ -44,6 +50,11 @@ PHYSICS = ("envelope", "paper", "classic")
 PROBE_W = 1000.0  # W: the probe heat that measures a step's response to heat
 HEATING, COOLING = "Zone Ideal Loads Zone Sensible Heating Energy", "Zone Ideal Loads Zone Sensible Cooling Energy"
 TEMPERATURE = "Zone Mean Air Temperature"
+# The FMU's weather inputs from EnergyPlus's site variables at each timestep (ghi = dhi + dni sin(altitude)).
+SITE = {"T_out": "Site Outdoor Air Drybulb Temperature", "T_ground": "Site Ground Temperature",
+        "dni": "Site Direct Solar Radiation Rate per Area", "dhi": "Site Diffuse Solar Radiation Rate per Area"}
+ALTITUDE = "Site Solar Altitude Angle"
+WEATHER_INPUTS = ("T_out", "T_ground", "ghi", "dni", "dhi")
 RESULTS = HERE / "results.md"
 # ASHRAE 140-2020's ranges: metric -> (low, high). Annual heating and cooling: the standard's acceptance criteria
 # (its Addendum b, Tables A3-1 to A3-4, as the Modelica Buildings library's BESTEST validation quotes them; 650's
@@ -94,22 +105,26 @@ def model_path(case: str) -> Path:
     return models.MODELS / f"{case}.epJSON"
 
 
-def _sql_series(db: Path, variable: str, key: str) -> np.ndarray:
-    """The hourly values of one output variable and key from EnergyPlus's SQLite output, in time order."""
+def _sql_series(db: Path, variable: str, key: str, timestep: bool = False) -> np.ndarray:
+    """The hourly (or timestep) values of one output variable and key from EnergyPlus's SQLite output, in time
+    order."""
+    frequency, count = ("Zone Timestep", round(YEAR_S / STEP)) if timestep else ("Hourly", 8760)
     with sqlite3.connect(db) as con:
         rows = con.execute(
             "SELECT d.Value FROM ReportData d JOIN ReportDataDictionary r "
             "ON d.ReportDataDictionaryIndex = r.ReportDataDictionaryIndex JOIN Time t ON d.TimeIndex = t.TimeIndex "
-            "WHERE r.Name = ? AND upper(r.KeyValue) = ? AND r.ReportingFrequency = 'Hourly' "
-            "AND (t.WarmupFlag IS NULL OR t.WarmupFlag = 0) ORDER BY d.TimeIndex", (variable, key.upper())).fetchall()
+            "WHERE r.Name = ? AND upper(r.KeyValue) = ? AND r.ReportingFrequency = ? "
+            "AND (t.WarmupFlag IS NULL OR t.WarmupFlag = 0) ORDER BY d.TimeIndex",
+            (variable, key.upper(), frequency)).fetchall()
     values = np.array([r[0] for r in rows], dtype=float)
-    if values.size != 8760:
-        raise RuntimeError(f"{db.name}: {variable} [{key}] has {values.size} hourly values, not 8760")
+    if values.size != count:
+        raise RuntimeError(f"{db.name}: {variable} [{key}] has {values.size} {frequency} values, not {count}")
     return values
 
 
 def _energyplus_run(case: str) -> dict[str, Any]:
-    """EnergyPlus's year of a case: hourly zone temperature (degC) and ideal heating and cooling (W)."""
+    """EnergyPlus's year of a case: hourly zone temperature (degC) and ideal heating and cooling (W), and the site
+    weather of each timestep (`WEATHER_INPUTS`: degC, W/m2)."""
     from bear_fmu.energyplus.runner import load_epjson, run_energyplus, save_epjson
 
     model = load_epjson(model_path(case))
@@ -119,11 +134,18 @@ def _energyplus_run(case: str) -> dict[str, Any]:
         outputs += [(HEATING, "*"), (COOLING, "*")]
     model["Output:Variable"] = {f"OUTPUT {i}": {"key_value": k, "variable_name": v, "reporting_frequency": "Hourly"}
                                 for i, (v, k) in enumerate(outputs)}
+    for v in (*SITE.values(), ALTITUDE):
+        model["Output:Variable"][f"SITE {v}"] = {"key_value": "Environment", "variable_name": v,
+                                                 "reporting_frequency": "Timestep"}
     with tempfile.TemporaryDirectory(prefix="bear-fmu-ashrae140-") as tmp:
         path = save_epjson(model, Path(tmp) / f"{case}.epJSON")
         run_energyplus(path, WEATHER, Path(tmp) / "run", progress=False)
         db = Path(tmp) / "run" / "eplusout.sql"
         out = {"T": _sql_series(db, TEMPERATURE, zone).tolist()}
+        site = {name: _sql_series(db, v, "Environment", timestep=True) for name, v in SITE.items()}
+        sin_altitude = np.sin(np.radians(np.clip(_sql_series(db, ALTITUDE, "Environment", timestep=True), 0.0, None)))
+        site["ghi"] = site["dhi"] + site["dni"] * sin_altitude
+        out["site"] = {name: site[name].tolist() for name in WEATHER_INPUTS}
         if models.setpoints(case) is not None:
             ideal = f"{zone} IDEAL LOADS"
             out["heating_W"] = (_sql_series(db, HEATING, ideal) / 3600.0).tolist()
@@ -175,8 +197,9 @@ def _band(case: str) -> tuple[np.ndarray, np.ndarray] | None:
     return np.asarray(band[0])[hours], np.asarray(band[1])[hours]
 
 
-def fmu_run(case: str, physics: str, runtime: str = "c") -> dict[str, Any]:
-    """The FMU's year of a case under a physics: hourly zone temperature (degC) and HVAC heat (W, + heating)."""
+def fmu_run(case: str, physics: str, site: dict[str, list[float]], runtime: str = "c") -> dict[str, Any]:
+    """The FMU's year of a case under a physics on EnergyPlus's site weather (`energyplus_results`' "site"): hourly
+    zone temperature (degC, the mean of the hour's end-of-step states) and HVAC heat (W, + heating)."""
     from bear_fmu.fmu import FmuStepper
     from bear_fmu.model import ModelSettings
     from bear_fmu.validation.compare import MAX_HEAT_FLOW
@@ -195,26 +218,33 @@ def fmu_run(case: str, physics: str, runtime: str = "c") -> dict[str, Any]:
         inputs += [f"zone[{zones.index(g['zone_or_zonelist_or_space_or_spacelist_name'].upper()) + 1}].Q_other"
                    for g in gains.values()]
     q_other = [200.0] * (len(inputs) - 1)
-    start = {"zone[1].T_start": 20.0}
+    # EnergyPlus's value of a timestep is the weather at its end, linear in between: the FMU holds each step's
+    # mean, the mean of its start and end values (the year's first step starts at its last, the weather cyclic).
+    at_end = np.column_stack([site[name] for name in WEATHER_INPUTS])
+    weather = 0.5 * (at_end + np.roll(at_end, 1, axis=0))
+    start = {"zone[1].T_start": 20.0, "use_embedded_weather": False}
     n = round(YEAR_S / STEP)
+    warm = round(WARMUP_S / STEP)
     T = np.empty(n)
     q = np.zeros(n)
-    with FmuStepper(fmu, inputs, [f"zone[{k}].T"], start_values=start, start_time=YEAR_S - WARMUP_S) as stepper:
-        for i in range(round(WARMUP_S / STEP) + n):
+    with FmuStepper(fmu, inputs + list(WEATHER_INPUTS), [f"zone[{k}].T"], start_values=start,
+                    start_time=YEAR_S - WARMUP_S) as stepper:
+        for i in range(warm + n):
             heat = 0.0
+            rest = q_other + weather[(i - warm) % n].tolist()  # the inputs after Q_hvac
             if band is not None:
                 lo, hi = band[0][i % n], band[1][i % n]
                 saved = stepper.get_state()
-                free = float(stepper.step(STEP, [0.0] + q_other)[0])
+                free = float(stepper.step(STEP, [0.0] + rest)[0])
                 if free < lo or free > hi:
                     stepper.set_state(saved)
-                    probed = float(stepper.step(STEP, [PROBE_W] + q_other)[0])
+                    probed = float(stepper.step(STEP, [PROBE_W] + rest)[0])
                     heat = ((lo if free < lo else hi) - free) / ((probed - free) / PROBE_W)
                     stepper.set_state(saved)
-                    stepper.step(STEP, [heat] + q_other)
+                    stepper.step(STEP, [heat] + rest)
             else:
-                free = float(stepper.step(STEP, [0.0] + q_other)[0])
-            j = i - round(WARMUP_S / STEP)
+                free = float(stepper.step(STEP, [0.0] + rest)[0])
+            j = i - warm
             if j >= 0:
                 T[j] = float(stepper.outputs[0])
                 q[j] = heat
@@ -238,7 +268,7 @@ def case_rows(case: str, physics: tuple[str, ...], runtime: str, cache: bool = T
     reference = metrics(eplus["T"], eplus.get("heating_W"), eplus.get("cooling_W"))
     ours = {}
     for p in physics:
-        run = fmu_run(case, p, runtime)
+        run = fmu_run(case, p, eplus["site"], runtime)
         q = np.asarray(run["q_W"])
         ours[p] = metrics(run["T"], *((None, None) if "heating_W" not in eplus else
                                       (np.maximum(q, 0.0).tolist(), np.maximum(-q, 0.0).tolist())))
