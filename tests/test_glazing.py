@@ -158,3 +158,48 @@ def test_a_year_of_light_through_a_simple_glazing_system_matches_energyplus(shar
     assert all(w.simple == (2.0441736, 0.38) and len(w.glass) == 1 for w in windows)
     for part in ("beam", "diffuse", "absorbed"):
         assert ours[part] == pytest.approx(theirs[part], rel=0.02), part
+
+
+def test_the_light_a_window_lets_in_reaches_the_faces_as_in_energyplus(shared_dir: Path, tmp_path: Path) -> None:
+    """ASHRAE 140's 900FF in Denver: of a year of the light its south windows let in (EnergyPlus's own beam and
+    diffuse), each inside face absorbs what EnergyPlus's faces absorb ("Surface Inside Face Solar Radiation Heat
+    Gain") within 6 % (measured: 0.1 to 4.9 %), the south wall beside the windows too, which their diffuse light
+    does not reach first, and the box all of it within 1 % (EnergyPlus's windows let 3.6 % of it out again; with
+    the windows' diffuse light spread over the faces by area, as before, 5.8 %, the south wall taking 60 % more
+    than EnergyPlus's and the roof 10 % less)."""
+    from bear_fmu.energyplus.envelope import load_envelope_building
+    from bear_fmu.energyplus.runner import run_energyplus
+    from bear_fmu.model import BuildingModel, ModelSettings
+    from bear_fmu.model.envelope import EnvelopeData, merge_windows, window_group
+
+    epw = shared_dir / "weather" / "725650TYCST.epw"
+    source = Path(__file__).resolve().parents[1] / "validation" / "ashrae140" / "models" / "900FF.epJSON"
+    names = ("Surface Window Transmitted Beam Solar Radiation Energy",
+             "Surface Window Transmitted Diffuse Solar Radiation Energy",
+             "Surface Inside Face Solar Radiation Heat Gain Energy")
+    model = json.loads(source.read_text())
+    model["Output:Variable"] = {v: {"key_value": "*", "variable_name": v, "reporting_frequency": "Hourly"}
+                                for v in names}
+    (tmp_path / "run.epJSON").write_text(json.dumps(model))
+    out = run_energyplus(tmp_path / "run.epJSON", epw, tmp_path / "run", progress=False)
+    with sqlite3.connect(out / "eplusout.sql") as db:
+        totals = {(name, key.upper()): value / 3.6e6 for name, key, value in db.execute(
+            "select d.Name, d.KeyValue, sum(r.Value) from ReportData r join ReportDataDictionary d on "
+            "r.ReportDataDictionaryIndex = d.ReportDataDictionaryIndex join Time t on r.TimeIndex = t.TimeIndex "
+            "where (t.WarmupFlag is null or t.WarmupFlag = 0) group by d.Name, d.KeyValue")}
+    beam, diffuse = (sum(v for (name, _), v in totals.items() if name == part) for part in names[:2])
+    theirs = {key: v for (name, key), v in totals.items() if name == names[2]}
+
+    spec = load_envelope_building(str(source), str(epw), progress=False)
+    envelope = BuildingModel(spec, ModelSettings(physics="envelope")).envelope
+    (window,) = merge_windows(EnvelopeData.from_dict(spec.extra["envelope"]).windows)  # the two, one group
+    g = list(envelope.window_groups).index(window_group(window))
+    through = window.area * window.transmittance  # the maps' light per W/m2 outside: area times transmittance
+    absorbed = (beam * envelope.solar.window_beam[:, g] + diffuse * envelope.solar.window_diffuse[:, g]) / through
+    node_of = envelope.net.node_index
+    ours = {key: sum(absorbed[i] for label, i in node_of.items() if f":{key}:in[" in label) for key in theirs}
+    assert set(theirs) == {"ZONE FLOOR", "ZONE ROOF", "ZONE NORTH WALL", "ZONE EAST WALL", "ZONE WEST WALL",
+                           "ZONE SOUTH WALL"}
+    for key in theirs:
+        assert ours[key] == pytest.approx(theirs[key], rel=0.06), key
+    assert sum(ours.values()) == pytest.approx(sum(theirs.values()), rel=0.01)

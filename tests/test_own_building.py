@@ -165,6 +165,29 @@ def test_own_epjson_in_the_environment(denver: Path) -> None:
     np.testing.assert_allclose(observations[0], observations[1], rtol=1e-9, atol=1e-9)
 
 
+def test_a_model_without_windows(tmp_path: Path, denver: Path) -> None:
+    """A building without a window (a test cell, a store room): its solar tables have its sunlit walls' and roof's
+    groups and no window's, the model builds and its walls and roof take the sun (the tables of no window had no
+    length, and the model failed to build)."""
+    from bear_fmu.energyplus.envelope import load_envelope_building
+    from bear_fmu.model import BuildingModel, ModelSettings
+    from bear_fmu.model.gains import SolarGeometry
+
+    model = models.case_model("900FF")
+    del model["FenestrationSurface:Detailed"]
+    path = tmp_path / "900FF-no-windows.epJSON"
+    path.write_text(json.dumps(model))
+    spec = load_envelope_building(str(path), str(denver), progress=False)
+    solar = SolarGeometry.from_dict(spec.extra["solar"])
+    assert solar.window_beam.shape == (8760, 0) and solar.opaque_beam.shape[0] == 8760 and solar.opaque_keys
+    building = BuildingModel(spec, ModelSettings(physics="envelope"))
+    step, x = building.stepper(3600.0), building.state_from_zones(20.0)
+    noon = (171 * 24 + 12) * 3600.0  # 21 June, 12:00
+    sunny = step.step(noon, x, 20.0, 10.0, 900.0, 800.0, 100.0)
+    dark = step.step(noon, x, 20.0, 10.0, 0.0, 0.0, 0.0)
+    assert np.all(sunny >= dark) and sunny[0] > dark[0]
+
+
 def test_ashrae_models_give_the_standard_s_energyplus(denver: Path) -> None:
     """The models are the standard's: EnergyPlus on 600 and 900 gives the annual heating and cooling of the
     standard's own EnergyPlus results (run.STANDARD_ENERGYPLUS) to 2 %; through the envelope FMU both cases' loads

@@ -15,9 +15,10 @@ SI units, temperatures in degC. Per zone i:
   horizontal faces by the element's heat-flow direction, `heat_flow_direction`); each step then moves it to
   TARP's at the face's own temperature difference (`natural_convection`, gains.py), and h_r to
   eps sigma (T_s^2 + T_star^2)(T_s + T_star) at the step's temperatures (`RadiantMaps`). q_s: the radiant gains
-  (by area x emissivity), the short-wave ones and the transmitted diffuse solar (by area x solar
-  absorptance; a window by area x (absorptance + transmittance), its transmitted part lost outside), the
-  transmitted beam on the floors, which reflect their 1 - absorptance of it as diffuse (`_distribution`), see
+  (by area x emissivity), the short-wave ones (by area x solar absorptance; a window by area x (absorptance +
+  transmittance), its transmitted part lost outside), the transmitted beam on the floors, which reflect their
+  1 - absorptance of it as diffuse (`_distribution`), a window's transmitted diffuse light first on the faces it
+  sees, by EnergyPlus's approximate view factors, what they reflect spread as diffuse (`_diffuse_in`), see
   gains.py;
 - exterior elements: an outside face o (massless): 0 = (T_out - T_o) A / R_se + (T_1 - T_o) A / R_0
   + alpha A E_poa - eps F_sky beta A sigma (T_out^4 - T_sky^4) (sol-air, sky long-wave; R_se = `outside_film`,
@@ -623,17 +624,45 @@ def _attach(net: _Net, e: Element, prev: int | None, prev_is_boundary: bool, nod
         net.link(prev, node, e.area / r)
 
 
+def _facing(item: Element | Window) -> tuple[float, float] | None:
+    """The (azimuth, tilt) a face looks away from, where the element keeps it: exterior elements and windows (the
+    others are lumped across orientations, `_merge_key`, and take part in every view)."""
+    if isinstance(item, Element) and item.kind != "exterior":
+        return None
+    return round(item.azimuth, 1), round(item.tilt, 1)
+
+
+def _view_shares(window: tuple, surfaces: list[tuple]) -> list[tuple[tuple, float]]:
+    """(surface, share) of the diffuse light a window lets in that first reaches each of its zone's surfaces:
+    EnergyPlus's approximate view factors (a face sees every other face but those looking its way, in proportion
+    to area: F_ij = A_j / S_i, S_i the area it sees), made reciprocal as A_i F_ij = A_j F_ji by their mean and
+    scaled to one (its interior solar distribution of a window's transmitted diffuse light)."""
+    total = sum(f[4] for f in surfaces)
+
+    def seen(face: tuple) -> float:
+        """The area a face sees."""
+        return total - (face[4] if face[5] is None else sum(f[4] for f in surfaces if f[5] == face[5]))
+
+    s_w = seen(window)
+    raw = [(f, f[4] * (1.0 / s_w + 1.0 / seen(f)) / 2.0) for f in surfaces
+           if f[0] != window[0] and (f[5] is None or f[5] != window[5]) and seen(f) > 0]
+    norm = sum(share for _, share in raw)
+    return [(f, share / norm) for f, share in raw] if s_w > 0 and norm > 0 else []
+
+
 def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int], star: list[int],
                   faces: list[tuple], links: list[tuple]) -> tuple[list[tuple[Element, int, int | None]],
-                                                                   dict[int, list[tuple[int, float, float]]]]:
+                                                                   dict[int, list[tuple]]]:
     """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces.
 
-    Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, floor area) tuples.
-    faces: gets a `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside face.
+    Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, floor area, area,
+    facing, solar transmittance) tuples, facing the (azimuth, tilt) of an exterior element's outward normal
+    (None for the others: `_facing`), the transmittance a window's (0 for the elements). faces: gets a
+    `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside face.
     """
     zone_of = _zone_lookup(data, order)
     placed: list[tuple[Element, int, int | None]] = []
-    surfaces: dict[int, list[tuple[int, float, float, float]]] = {i: [] for i in range(len(order))}
+    surfaces: dict[int, list[tuple]] = {i: [] for i in range(len(order))}
 
     def inside_node(e: Element, zone: int, label: str, up: float) -> int:
         """An inside surface node of element e in a zone, joined to its air and star nodes; `up` as in FilmMaps."""
@@ -643,7 +672,7 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
         net.link(node, star[zone], h_r * e.area)
         links.append((node, star[zone], zone, e.area, e.emissivity_in))
         surfaces[zone].append((node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
-                               e.area if e.position == "floor" else 0.0))
+                               e.area if e.position == "floor" else 0.0, e.area, _facing(e), 0.0))
         faces.append((node, zone, e.area, h_c, up, 0.0, 0.0, 0.0))
         return node
 
@@ -725,7 +754,7 @@ def _reduce(net: _Net, n_zones: int) -> EnvelopeNetwork:
         node_index={nm: i for i, nm in enumerate(net.names)}, full_capacity=cap, full_G=G, full_b=Bb)
 
 
-def _distribution(surfaces: list[tuple[int, float, float, float]], n_all: int, which: str) -> np.ndarray:
+def _distribution(surfaces: list[tuple], n_all: int, which: str) -> np.ndarray:
     """Shares over the full network of what a zone's surfaces absorb of its 'radiant' (long-wave), 'shortwave'
     (diffuse) or 'beam' light; node -1: what leaves through its windows, in the total but placed nowhere.
 
@@ -735,19 +764,37 @@ def _distribution(surfaces: list[tuple[int, float, float, float]], n_all: int, w
     """
     w = np.zeros(n_all)
     if which == "beam":
-        floors = [(node, a_alpha, area) for node, _, a_alpha, area in surfaces if area > 0]
+        floors = [(node, a_alpha, area) for node, _, a_alpha, area, *_ in surfaces if area > 0]
         area = sum(f[2] for f in floors)
         if area <= 0:
             return _distribution(surfaces, n_all, "shortwave")
         for node, a_alpha, _ in floors:
             w[node] += a_alpha / area
         return w + (1.0 - w.sum()) * _distribution(surfaces, n_all, "shortwave")
-    weights = [(node, a_eps if which == "radiant" else a_alpha) for node, a_eps, a_alpha, _ in surfaces]
+    weights = [(node, a_eps if which == "radiant" else a_alpha) for node, a_eps, a_alpha, *_ in surfaces]
     total = sum(weight for _, weight in weights)
     for node, weight in weights:
         if node >= 0 and total > 0:
             w[node] += weight / total
     return w
+
+
+def _diffuse_in(w: Window, node: int, surfaces: list[tuple], uniform: np.ndarray, n_all: int) -> np.ndarray:
+    """Shares over the full network of the diffuse light window w (inside face `node`) lets in, as EnergyPlus's
+    interior solar distribution: first to the faces it sees (`_view_shares`), each absorbing its solar
+    absorptance of it (a window its absorptance; its transmittance leaves), the rest reflected and spread as the
+    zone's diffuse light (`uniform`, `_distribution`'s). Without a face to see, all of it uniform."""
+    window = next(f for f in surfaces if f[0] == node)
+    shares = _view_shares(window, [f for f in surfaces if f[4] > 0])
+    if not shares:
+        return uniform
+    out = np.zeros(n_all)
+    reflected = 0.0
+    for face, share in shares:
+        absorbed = face[2] / face[4]
+        out[face[0]] += share * absorbed
+        reflected += share * max(1.0 - absorbed - face[6], 0.0)  # a window's transmitted share leaves
+    return out + reflected * uniform
 
 
 def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
@@ -795,8 +842,10 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         net.link(node, air[zone], h_c * w.area)
         net.link(node, star[zone], h_r * w.area)
         links.append((node, star[zone], zone, w.area, w.emissivity))
-        surfaces[zone].append((node, w.area * w.emissivity, w.area * window_absorptance(w), 0.0))
-        surfaces[zone].append((-1, 0.0, w.area * w.transmittance, 0.0))  # transmitted back out: lost
+        surfaces[zone].append((node, w.area * w.emissivity, w.area * window_absorptance(w), 0.0, w.area, _facing(w),
+                               w.transmittance))
+        # transmitted back out: lost (area 0: the window's face above is the one seen)
+        surfaces[zone].append((-1, 0.0, w.area * w.transmittance, 0.0, 0.0, None, 0.0))
         window_nodes.append((w, node, outside))
     g_inf = np.zeros(m)
     for name, value in (infiltration_mean or {}).items():
@@ -838,7 +887,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         # that in steady state the zone receives exactly it (the rest of the injection flows back out).
         absorbed = w.area * window_absorptance(w) * unit[:, node]
         w_beam[:, g] += w.area * w.transmittance * beam[:, zone]
-        w_diff[:, g] += w.area * w.transmittance * sw[:, zone]
+        w_diff[:, g] += w.area * w.transmittance * _diffuse_in(w, node, surfaces[zone], sw[:, zone], n_all)
         w_beam[:, a] += absorbed
         w_diff[:, a] += absorbed
         sky -= sky_longwave_loss(w.sky_view, w.tilt, w.emissivity) * w.area * unit[:, outside]

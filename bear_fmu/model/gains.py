@@ -202,15 +202,18 @@ class SolarGeometry:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "SolarGeometry":
         """Geometry from `to_dict` output."""
+        widths = {"opaque": len(data["opaque_keys"]), "window": len(data["window_keys"])}
+        tables = {f"{kind}_{part}": decode_array(data[f"{kind}_{part}"]) for kind in widths for part in ("beam", "sky")}
+        # the hours from a kind that has groups: a building without windows (or without sunlit opaque faces) has
+        # an empty table of the other kind, whose width says nothing of its length
+        hours = next((tables[f"{kind}_beam"].size // width for kind, width in widths.items() if width), 0)
+        shaped = {name: table.reshape(hours, widths[name.split("_")[0]]) for name, table in tables.items()}
         return cls(
             opaque_keys=tuple(opaque_key(k) for k in data["opaque_keys"]),
-            opaque_beam=decode_array(data["opaque_beam"]).reshape(-1, len(data["opaque_keys"])),
-            opaque_sky=decode_array(data["opaque_sky"]).reshape(-1, len(data["opaque_keys"])),
             opaque_ground=np.asarray(data["opaque_ground"], dtype=float),
             window_keys=tuple(window_key(k) for k in data["window_keys"]),
-            window_beam=decode_array(data["window_beam"]).reshape(-1, len(data["window_keys"])),
-            window_sky=decode_array(data["window_sky"]).reshape(-1, len(data["window_keys"])),
             window_ground=np.asarray(data["window_ground"], dtype=float),
+            **shaped,
         )
 
 
