@@ -51,7 +51,7 @@ import math
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -632,37 +632,48 @@ def _facing(item: Element | Window) -> tuple[float, float] | None:
     return round(item.azimuth, 1), round(item.tilt, 1)
 
 
-def _view_shares(window: tuple, surfaces: list[tuple]) -> list[tuple[tuple, float]]:
-    """(surface, share) of the diffuse light a window lets in that first reaches each of its zone's surfaces:
+class _Face(NamedTuple):
+    """An inside face of a zone as its light and long-wave gains see it: its node, area x thermal emissivity,
+    area x solar absorptance, floor area (0 but for floors), area, facing (`_facing`) and solar transmittance (a
+    window's, whose transmitted share of the light it takes leaves the zone; 0 for the elements)."""
+
+    node: int
+    emittance: float
+    absorptance: float
+    floor: float
+    area: float
+    facing: tuple[float, float] | None
+    transmittance: float = 0.0
+
+
+def _view_shares(window: _Face, faces: list[_Face]) -> list[tuple[_Face, float]]:
+    """(face, share) of the diffuse light a window lets in that first reaches each of its zone's faces:
     EnergyPlus's approximate view factors (a face sees every other face but those looking its way, in proportion
     to area: F_ij = A_j / S_i, S_i the area it sees), made reciprocal as A_i F_ij = A_j F_ji by their mean and
     scaled to one (its interior solar distribution of a window's transmitted diffuse light)."""
-    total = sum(f[4] for f in surfaces)
+    total = sum(f.area for f in faces)
 
-    def seen(face: tuple) -> float:
+    def seen(face: _Face) -> float:
         """The area a face sees."""
-        return total - (face[4] if face[5] is None else sum(f[4] for f in surfaces if f[5] == face[5]))
+        return total - (face.area if face.facing is None else sum(f.area for f in faces if f.facing == face.facing))
 
     s_w = seen(window)
-    raw = [(f, f[4] * (1.0 / s_w + 1.0 / seen(f)) / 2.0) for f in surfaces
-           if f[0] != window[0] and (f[5] is None or f[5] != window[5]) and seen(f) > 0]
+    raw = [(f, f.area * (1.0 / s_w + 1.0 / seen(f)) / 2.0) for f in faces
+           if f.node != window.node and (f.facing is None or f.facing != window.facing) and seen(f) > 0]
     norm = sum(share for _, share in raw)
     return [(f, share / norm) for f, share in raw] if s_w > 0 and norm > 0 else []
 
 
 def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int], star: list[int],
                   faces: list[tuple], links: list[tuple]) -> tuple[list[tuple[Element, int, int | None]],
-                                                                   dict[int, list[tuple]]]:
-    """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces.
-
-    Per zone: (inside surface node, area x thermal absorptance, area x solar absorptance, floor area, area,
-    facing, solar transmittance) tuples, facing the (azimuth, tilt) of an exterior element's outward normal
-    (None for the others: `_facing`), the transmittance a window's (0 for the elements). faces: gets a
-    `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside face.
+                                                                   dict[int, list[_Face]]]:
+    """Add every (merged) element's chain; returns (element, inside node, outside node) and per-zone surfaces
+    (`_Face`s). faces: gets a `FilmMaps` row per face with a varying film; links: a `RadiantMaps` row per inside
+    face.
     """
     zone_of = _zone_lookup(data, order)
     placed: list[tuple[Element, int, int | None]] = []
-    surfaces: dict[int, list[tuple]] = {i: [] for i in range(len(order))}
+    surfaces: dict[int, list[_Face]] = {i: [] for i in range(len(order))}
 
     def inside_node(e: Element, zone: int, label: str, up: float) -> int:
         """An inside surface node of element e in a zone, joined to its air and star nodes; `up` as in FilmMaps."""
@@ -671,8 +682,8 @@ def _add_elements(net: _Net, data: EnvelopeData, order: list[str], air: list[int
         net.link(node, air[zone], h_c * e.area)
         net.link(node, star[zone], h_r * e.area)
         links.append((node, star[zone], zone, e.area, e.emissivity_in))
-        surfaces[zone].append((node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
-                               e.area if e.position == "floor" else 0.0, e.area, _facing(e), 0.0))
+        surfaces[zone].append(_Face(node, e.area * e.emissivity_in, e.area * e.solar_absorptance_in,
+                                    e.area if e.position == "floor" else 0.0, e.area, _facing(e)))
         faces.append((node, zone, e.area, h_c, up, 0.0, 0.0, 0.0))
         return node
 
@@ -754,7 +765,7 @@ def _reduce(net: _Net, n_zones: int) -> EnvelopeNetwork:
         node_index={nm: i for i, nm in enumerate(net.names)}, full_capacity=cap, full_G=G, full_b=Bb)
 
 
-def _distribution(surfaces: list[tuple], n_all: int, which: str) -> np.ndarray:
+def _distribution(surfaces: list[_Face], n_all: int, which: str) -> np.ndarray:
     """Shares over the full network of what a zone's surfaces absorb of its 'radiant' (long-wave), 'shortwave'
     (diffuse) or 'beam' light; node -1: what leaves through its windows, in the total but placed nowhere.
 
@@ -764,36 +775,37 @@ def _distribution(surfaces: list[tuple], n_all: int, which: str) -> np.ndarray:
     """
     w = np.zeros(n_all)
     if which == "beam":
-        floors = [(node, a_alpha, area) for node, _, a_alpha, area, *_ in surfaces if area > 0]
-        area = sum(f[2] for f in floors)
+        floors = [f for f in surfaces if f.floor > 0]
+        area = sum(f.floor for f in floors)
         if area <= 0:
             return _distribution(surfaces, n_all, "shortwave")
-        for node, a_alpha, _ in floors:
-            w[node] += a_alpha / area
+        for f in floors:
+            w[f.node] += f.absorptance / area
         return w + (1.0 - w.sum()) * _distribution(surfaces, n_all, "shortwave")
-    weights = [(node, a_eps if which == "radiant" else a_alpha) for node, a_eps, a_alpha, *_ in surfaces]
-    total = sum(weight for _, weight in weights)
-    for node, weight in weights:
-        if node >= 0 and total > 0:
-            w[node] += weight / total
+    total = 0
+    for f in surfaces:  # a window's transmitted share is in the total, placed nowhere: it leaves
+        total += f.emittance if which == "radiant" else f.absorptance
+        total += 0.0 if which == "radiant" else f.area * f.transmittance
+    for f in surfaces:
+        if total > 0:
+            w[f.node] += (f.emittance if which == "radiant" else f.absorptance) / total
     return w
 
 
-def _diffuse_in(w: Window, node: int, surfaces: list[tuple], uniform: np.ndarray, n_all: int) -> np.ndarray:
-    """Shares over the full network of the diffuse light window w (inside face `node`) lets in, as EnergyPlus's
-    interior solar distribution: first to the faces it sees (`_view_shares`), each absorbing its solar
-    absorptance of it (a window its absorptance; its transmittance leaves), the rest reflected and spread as the
-    zone's diffuse light (`uniform`, `_distribution`'s). Without a face to see, all of it uniform."""
-    window = next(f for f in surfaces if f[0] == node)
-    shares = _view_shares(window, [f for f in surfaces if f[4] > 0])
+def _diffuse_in(window: _Face, surfaces: list[_Face], uniform: np.ndarray, n_all: int) -> np.ndarray:
+    """Shares over the full network of the diffuse light a window (its `_Face`) lets in, as EnergyPlus's interior
+    solar distribution: first to the faces it sees (`_view_shares`), each absorbing its solar absorptance of it
+    (a window its absorptance; its transmittance leaves), the rest reflected and spread as the zone's diffuse
+    light (`uniform`, `_distribution`'s). Without a face to see, all of it uniform."""
+    shares = _view_shares(window, surfaces)
     if not shares:
         return uniform
     out = np.zeros(n_all)
     reflected = 0.0
     for face, share in shares:
-        absorbed = face[2] / face[4]
-        out[face[0]] += share * absorbed
-        reflected += share * max(1.0 - absorbed - face[6], 0.0)  # a window's transmitted share leaves
+        absorbed = face.absorptance / face.area
+        out[face.node] += share * absorbed
+        reflected += share * max(1.0 - absorbed - face.transmittance, 0.0)  # a window's transmitted share leaves
     return out + reflected * uniform
 
 
@@ -826,7 +838,7 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     faces: list[tuple] = []
     links: list[tuple] = []
     placed, surfaces = _add_elements(net, data, order, air, star, faces, links)
-    window_nodes: list[tuple[Window, int, int]] = []
+    window_nodes: list[tuple[Window, _Face, int]] = []
     for k, w in enumerate(merge_windows(data.windows)):
         zone = zone_of[w.zone.casefold()]
         h_c, h_r = window_film(w)
@@ -842,11 +854,10 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
         net.link(node, air[zone], h_c * w.area)
         net.link(node, star[zone], h_r * w.area)
         links.append((node, star[zone], zone, w.area, w.emissivity))
-        surfaces[zone].append((node, w.area * w.emissivity, w.area * window_absorptance(w), 0.0, w.area, _facing(w),
-                               w.transmittance))
-        # transmitted back out: lost (area 0: the window's face above is the one seen)
-        surfaces[zone].append((-1, 0.0, w.area * w.transmittance, 0.0, 0.0, None, 0.0))
-        window_nodes.append((w, node, outside))
+        face = _Face(node, w.area * w.emissivity, w.area * window_absorptance(w), 0.0, w.area, _facing(w),
+                     w.transmittance)
+        surfaces[zone].append(face)
+        window_nodes.append((w, face, outside))
     g_inf = np.zeros(m)
     for name, value in (infiltration_mean or {}).items():
         if name.casefold() not in zone_of:
@@ -880,14 +891,14 @@ def build_envelope_model(building: BuildingSpec, settings: ModelSettings,
     wg = window_groups(data.windows)
     w_beam = np.zeros((n_all, len(wg)))
     w_diff = np.zeros((n_all, len(wg)))
-    for w, node, outside in window_nodes:
+    for w, face, outside in window_nodes:
         zone = zone_of[w.zone.casefold()]
         g, a = wg.index(window_group(w)), wg.index(window_group(w, ABSORBED))
         # The absorbed, inward-flowing part (SHGC - tau) is injected at the glazing's inside face, scaled so
         # that in steady state the zone receives exactly it (the rest of the injection flows back out).
-        absorbed = w.area * window_absorptance(w) * unit[:, node]
+        absorbed = face.absorptance * unit[:, face.node]
         w_beam[:, g] += w.area * w.transmittance * beam[:, zone]
-        w_diff[:, g] += w.area * w.transmittance * _diffuse_in(w, node, surfaces[zone], sw[:, zone], n_all)
+        w_diff[:, g] += w.area * w.transmittance * _diffuse_in(face, surfaces[zone], sw[:, zone], n_all)
         w_beam[:, a] += absorbed
         w_diff[:, a] += absorbed
         sky -= sky_longwave_loss(w.sky_view, w.tilt, w.emissivity) * w.area * unit[:, outside]

@@ -95,6 +95,9 @@ _V_GROUND = "Site Ground Temperature"
 _V_DNI = "Site Direct Solar Radiation Rate per Area"
 _V_DHI = "Site Diffuse Solar Radiation Rate per Area"
 _V_ALT = "Site Solar Altitude Angle"
+# The site columns EnergyPlus reports as variables (key Environment); ghi from dni, dhi and _V_ALT (`ghi_of`).
+SITE_VARIABLES = {"T_out": _V_OUT, "T_ground": _V_GROUND, "dni": _V_DNI, "dhi": _V_DHI}
+ALTITUDE_VARIABLE = _V_ALT
 _V_COUNT = "Zone People Occupant Count"
 _V_PEOPLE = "Zone People Sensible Heating Rate"
 _V_PEOPLE_TOTAL = "Zone People Total Heating Rate"
@@ -362,6 +365,12 @@ def _site(table: pd.DataFrame, variable: str) -> pd.Series:
         raise TraceError(f"the EnergyPlus output lacks the site variable {variable!r}") from None
 
 
+def ghi_of(dni, dhi, altitude):
+    """Global horizontal irradiance (W/m2) from EnergyPlus's direct normal and diffuse horizontal light (W/m2) and
+    the sun's altitude (degrees; below the horizon, none): dhi + dni sin(altitude)."""
+    return dhi + dni * np.sin(np.radians(np.clip(altitude, 0.0, None)))
+
+
 def timestep_columns(table: pd.DataFrame, zones: list[str], protocol: Protocol, timestep: float,
                      extra: tuple[str, ...]) -> tuple[pd.DataFrame, dict[str, str]]:
     """The trace's columns at EnergyPlus's timestep (index: timestep end), and extra columns' units."""
@@ -369,10 +378,9 @@ def timestep_columns(table: pd.DataFrame, zones: list[str], protocol: Protocol, 
     if missing:
         raise TraceError(f"the EnergyPlus output has no {_V_T!r} for zones {missing}")
     dni, dhi = _site(table, _V_DNI), _site(table, _V_DHI)
-    sin_alt = np.sin(np.radians(_site(table, _V_ALT).clip(lower=0.0)))
     cols: dict[str, Any] = {
         "T_out": _site(table, _V_OUT), "T_ground": _site(table, _V_GROUND),
-        "ghi": dhi + dni * sin_alt, "dni": dni, "dhi": dhi,
+        "ghi": ghi_of(dni, dhi, _site(table, _V_ALT)), "dni": dni, "dhi": dhi,
     }
     count = _zone_sum(table, _V_COUNT, zones)
     total = _zone_sum(table, _V_PEOPLE_TOTAL, zones).sum(axis=1)

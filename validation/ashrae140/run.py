@@ -41,6 +41,7 @@ sys.path.insert(0, str(HERE))
 import models  # noqa: E402  (this folder's case models)
 
 from bear_fmu.cache import atomic_write_text, cache_dir, sha256_file, source_digest  # noqa: E402
+from bear_fmu.validation.traces import ALTITUDE_VARIABLE, SITE_VARIABLES, ghi_of  # noqa: E402
 
 WEATHER = ROOT.parent / "shared" / "weather" / "725650TYCST.epw"
 STEP = 900.0  # s: EnergyPlus's timestep in the models, and the FMU's control step
@@ -50,11 +51,7 @@ PHYSICS = ("envelope", "paper", "classic")
 PROBE_W = 1000.0  # W: the probe heat that measures a step's response to heat
 HEATING, COOLING = "Zone Ideal Loads Zone Sensible Heating Energy", "Zone Ideal Loads Zone Sensible Cooling Energy"
 TEMPERATURE = "Zone Mean Air Temperature"
-# The FMU's weather inputs from EnergyPlus's site variables at each timestep (ghi = dhi + dni sin(altitude)).
-SITE = {"T_out": "Site Outdoor Air Drybulb Temperature", "T_ground": "Site Ground Temperature",
-        "dni": "Site Direct Solar Radiation Rate per Area", "dhi": "Site Diffuse Solar Radiation Rate per Area"}
-ALTITUDE = "Site Solar Altitude Angle"
-WEATHER_INPUTS = ("T_out", "T_ground", "ghi", "dni", "dhi")
+WEATHER_INPUTS = ("T_out", "T_ground", "ghi", "dni", "dhi")  # the FMU's, from EnergyPlus's site variables
 RESULTS = HERE / "results.md"
 # ASHRAE 140-2020's ranges: metric -> (low, high). Annual heating and cooling: the standard's acceptance criteria
 # (its Addendum b, Tables A3-1 to A3-4, as the Modelica Buildings library's BESTEST validation quotes them; 650's
@@ -134,7 +131,7 @@ def _energyplus_run(case: str) -> dict[str, Any]:
         outputs += [(HEATING, "*"), (COOLING, "*")]
     model["Output:Variable"] = {f"OUTPUT {i}": {"key_value": k, "variable_name": v, "reporting_frequency": "Hourly"}
                                 for i, (v, k) in enumerate(outputs)}
-    for v in (*SITE.values(), ALTITUDE):
+    for v in (*SITE_VARIABLES.values(), ALTITUDE_VARIABLE):
         model["Output:Variable"][f"SITE {v}"] = {"key_value": "Environment", "variable_name": v,
                                                  "reporting_frequency": "Timestep"}
     with tempfile.TemporaryDirectory(prefix="bear-fmu-ashrae140-") as tmp:
@@ -142,9 +139,8 @@ def _energyplus_run(case: str) -> dict[str, Any]:
         run_energyplus(path, WEATHER, Path(tmp) / "run", progress=False)
         db = Path(tmp) / "run" / "eplusout.sql"
         out = {"T": _sql_series(db, TEMPERATURE, zone).tolist()}
-        site = {name: _sql_series(db, v, "Environment", timestep=True) for name, v in SITE.items()}
-        sin_altitude = np.sin(np.radians(np.clip(_sql_series(db, ALTITUDE, "Environment", timestep=True), 0.0, None)))
-        site["ghi"] = site["dhi"] + site["dni"] * sin_altitude
+        site = {name: _sql_series(db, v, "Environment", timestep=True) for name, v in SITE_VARIABLES.items()}
+        site["ghi"] = ghi_of(site["dni"], site["dhi"], _sql_series(db, ALTITUDE_VARIABLE, "Environment", timestep=True))
         out["site"] = {name: site[name].tolist() for name in WEATHER_INPUTS}
         if models.setpoints(case) is not None:
             ideal = f"{zone} IDEAL LOADS"
