@@ -342,7 +342,7 @@ def test_the_c_step_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, san
         path, rows = tmp_path / "block.bin", tmp_path / "rows.txt"
         path.write_bytes(pack(entries))
         response = model.stepper(900.0).response_rows
-        np.savetxt(rows, np.concatenate([[response.shape[1]], response.ravel()]), fmt="%.17g")
+        np.savetxt(rows, np.concatenate([[response.shape[1]], response.T.ravel()]), fmt="%.17g")
         result = subprocess.run([*prefix, str(exe), str(path), "48", "900", "1234.5", str(rows)], capture_output=True,
                                 text=True, env={"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1"})
         assert result.returncode == 0, result.stderr[-3000:]

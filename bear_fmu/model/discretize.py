@@ -83,6 +83,19 @@ def zoh(ss: StateSpace, dt: float, modes: Modes | None = None) -> DiscreteStateS
     return DiscreteStateSpace(A_d=e[:n, :n].copy(), B_d=e[:n, n:].copy(), dt=dt)
 
 
+def hold_integral(ss: StateSpace, dt: float, modes: Modes | None = None) -> np.ndarray:
+    """Phi (states, states; s) = int_0^dt expm(A s) ds of a step of dt s, so that A_d = I + Phi A and B_d = Phi B:
+    from the modes where given (V phi V^-1), else the top right block of expm([[A, I], [0, 0]] dt)."""
+    dt = _check_dt(dt)
+    if modes is not None:
+        return (modes.V * phi(modes.lam, dt)) @ modes.V_inv
+    n = ss.n_states
+    aug = np.zeros((2 * n, 2 * n))
+    aug[:n, :n] = ss.A * dt
+    aug[:n, n:] = np.eye(n) * dt
+    return expm(aug)[:n, n:].copy()
+
+
 def ramp(ss: StateSpace, dt: float, modes: Modes | None = None) -> np.ndarray:
     """B_ramp (states, inputs) of a step of dt s: from the modes where given, else expm of
     [[A dt, B dt, 0], [0, 0, I], [0, 0, 0]], whose top right block it is."""

@@ -47,8 +47,8 @@ typedef struct {
 /* The ideal controller's workspace (band_ready): the zones' response b and its solve (m x m), what one more W
  * changes in z's air and films, the free end state (n). */
 typedef struct {
-    double *b, *a, *rhs, *target, *more, *d_air, *d_film, *free_t;
-    int *idx;
+    double *b, *b_t, *a, *rhs, *target, *more, *d_air, *d_film, *free_t;
+    int *idx, *zone_films, *zone_first; /* the inside films zone by zone (ascending), zone a's from zone_first[a] */
     unsigned char *on;
 } band_work;
 
@@ -68,7 +68,10 @@ struct bear_model {
                      * size - n - 4 heat entries of z map to its last n through the heat map */
     csr heat; /* the heat map: z's heat entries -> heat per state node */
     int off[BEAR_N_BLOCKS], len[BEAR_N_BLOCKS];
-    const double *full_occ, *A, *Bc, *spread, *held_dt, *held_F;
+    const double *full_occ, *A, *Bc, *spread, *held_dt, *held_Phi;
+    csr D; /* [A | Bc] (n x wide), exact zeros left out: the compact vector's derivative dx/dt = D zc */
+    int32_t *d_indptr, *d_indices;
+    double *d_data;
     const double *lam, *V, *Vinv, *Q;
     /* envelope */
     int envelope, has_sun, has_solar, has_sched, shared_hours;
@@ -91,7 +94,7 @@ struct bear_model {
     const double *vent_limits, *vent_g, *vent_discharge, *vent_stack;
     /* the products' matrices transposed (column j of F contiguous), so that x' = F z is a sum of scaled columns
      * that vectorises and skips z's zeros (nights, no occupants) */
-    double *held_FT, *Vinv_T, *Q_T, *V_T;
+    double *held_PhiT, *Vinv_T, *Q_T, *V_T;
     /* workspace */
     double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
     double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state; the
@@ -221,6 +224,41 @@ static double csr_row(const csr *a, int r, const double *x)
     for (; e < end; e++)
         acc0 += a->data[e] * x[a->indices[e]];
     return (acc0 + acc1) + (acc2 + acc3);
+}
+
+/* D = [A | Bc] in compressed rows (owned, from the block's dense A and Bc); 1 if out of memory or too large. */
+static int derivative(bear_model *md)
+{
+    int n = md->n, cols = n + 4;
+    long nnz = 0;
+    for (size_t k = 0; k < (size_t)n * n; k++)
+        nnz += md->A[k] != 0.0;
+    for (size_t k = 0; k < (size_t)n * cols; k++)
+        nnz += md->Bc[k] != 0.0;
+    if (nnz > INT32_MAX)
+        return fail(md, "the continuous model has %ld nonzero entries, more than a step can index", nnz);
+    md->d_indptr = malloc((size_t)(n + 1) * sizeof(int32_t));
+    md->d_indices = malloc((size_t)(nnz ? nnz : 1) * sizeof(int32_t));
+    md->d_data = malloc((size_t)(nnz ? nnz : 1) * sizeof(double));
+    if (md->d_indptr == NULL || md->d_indices == NULL || md->d_data == NULL)
+        return fail(md, "out of memory");
+    int32_t e = 0;
+    for (int i = 0; i < n; i++) {
+        md->d_indptr[i] = e;
+        for (int j = 0; j < n; j++) {
+            double a = md->A[(size_t)i * n + j];
+            if (a != 0.0)
+                md->d_indices[e] = j, md->d_data[e++] = a;
+        }
+        for (int j = 0; j < cols; j++) {
+            double b = md->Bc[(size_t)i * cols + j];
+            if (b != 0.0)
+                md->d_indices[e] = n + j, md->d_data[e++] = b;
+        }
+    }
+    md->d_indptr[n] = e;
+    md->D.indptr = md->d_indptr, md->D.indices = md->d_indices, md->D.data = md->d_data;
+    return 0;
 }
 
 static int open_envelope(bear_model *md)
@@ -376,7 +414,7 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         md->spread = required(md, "spread", 0, n, m, &bad);
         if (md->n_held > 0) {
             md->held_dt = required(md, "held_dt", 0, md->n_held, 1, &bad);
-            md->held_F = required(md, "held_F", 0, (long)md->n_held * n, md->wide, &bad);
+            md->held_Phi = required(md, "held_Phi", 0, (long)md->n_held * n, n, &bad);
         }
         if (!bad)
             bad = open_csr(md, "heat", "heat map", n, md->tail, &md->heat);
@@ -394,10 +432,12 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
                        md->physics == BEAR_CLASSIC ? "classic" : "paper", md->size, n + 4 + m);
     }
     if (!bad) {
-        int n = md->n, cols = n + 4, wide = md->wide;
-        if (md->n_held > 0 && (md->held_FT = alloc((size_t)md->n_held * n * wide, &bad)) != NULL)
+        int n = md->n, cols = n + 4;
+        if (md->n_held > 0 && (md->held_PhiT = alloc((size_t)md->n_held * n * n, &bad)) != NULL)
             for (int h = 0; h < md->n_held; h++)
-                transpose(md->held_F + (size_t)h * n * wide, md->held_FT + (size_t)h * n * wide, n, wide);
+                transpose(md->held_Phi + (size_t)h * n * n, md->held_PhiT + (size_t)h * n * n, n, n);
+        if (!bad && derivative(md))
+            bad = 1;
         if (md->lam != NULL) {
             if ((md->Vinv_T = alloc((size_t)n * n, &bad)) != NULL)
                 transpose(md->Vinv, md->Vinv_T, n, n);
@@ -434,6 +474,7 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
 static void band_release(band_work *w)
 {
     free(w->b);
+    free(w->b_t);
     free(w->a);
     free(w->rhs);
     free(w->target);
@@ -442,6 +483,8 @@ static void band_release(band_work *w)
     free(w->d_film);
     free(w->free_t);
     free(w->idx);
+    free(w->zone_films);
+    free(w->zone_first);
     free(w->on);
     memset(w, 0, sizeof *w);
 }
@@ -475,7 +518,10 @@ void bear_close(bear_model *md)
     free(md->y1);
     free(md->y2);
     free(md->y3);
-    free(md->held_FT);
+    free(md->held_PhiT);
+    free(md->d_indptr);
+    free(md->d_indices);
+    free(md->d_data);
     free(md->Vinv_T);
     free(md->V_T);
     free(md->Q_T);
@@ -1016,8 +1062,19 @@ static int compact_transition(bear_model *md, double dt, double *fc)
 {
     int n = md->n, wide = md->wide, cols = n + 4;
     int h = held_index(md, dt);
-    if (h >= 0) {
-        memcpy(fc, md->held_F + (size_t)h * n * wide, (size_t)n * wide * sizeof(double));
+    if (h >= 0) { /* [I + Phi A | Phi Bc] = I's columns + Phi D */
+        const double *phi = md->held_Phi + (size_t)h * n * n;
+        for (int i = 0; i < n; i++) {
+            double *row = fc + (size_t)i * wide;
+            for (int j = 0; j < wide; j++)
+                row[j] = 0.0;
+            row[i] = 1.0;
+            for (int k = 0; k < n; k++) {
+                double p = phi[(size_t)i * n + k];
+                for (int32_t e = md->D.indptr[k]; e < md->D.indptr[k + 1]; e++)
+                    row[md->D.indices[e]] += p * md->D.data[e];
+            }
+        }
         return 0;
     }
     if (md->lam == NULL) {
@@ -1135,18 +1192,38 @@ static void columns(const double *mt, const double *z, int stride, int count, in
 #define columns columns_baseline
 #endif
 
-/* The F^T of a held or Pade step, or NULL for the modal product (or on failure, with the error set). */
-static const double *transposed(bear_model *md, double dt, int *failed)
+/* x_next's first `rows` entries of each of `copies` (<= BLOCK) compact vectors zc of a held step h: zc's state
+ * + Phi (D zc), as A_d = I + Phi A and B_d = Phi Bc (Phi the integral of expm(A s) over the step): Phi is n x n
+ * where F is n x (2n + 4), and D is sparse, so the step reads half the memory. */
+static void held_apply(bear_model *md, int h, const double *zc, int copies, int rows, double *x_next)
 {
-    *failed = 0;
+    int n = md->n, wide = md->wide;
+    double *f = md->y2;
+    for (int c = 0; c < copies; c++)
+        for (int k = 0; k < n; k++)
+            f[(size_t)c * n + k] = csr_row(&md->D, k, zc + (size_t)c * wide);
+    columns(md->held_PhiT + (size_t)h * n * n, f, n, n, n, rows, copies, x_next);
+    for (int c = 0; c < copies; c++)
+        for (int i = 0; i < rows; i++)
+            x_next[(size_t)c * n + i] += zc[(size_t)c * wide + i];
+}
+
+/* y's first `rows` entries of F(dt) zc for one compact vector where F's rows can be taken alone (a held or a
+ * Pade size): 0; 1 for a modal size (nothing done: its product takes every row, `apply`); -1 on failure. */
+static int direct_rows(bear_model *md, double dt, const double *zc, int rows, double *y)
+{
     int h = held_index(md, dt);
-    if (h >= 0)
-        return md->held_FT + (size_t)h * md->n * md->wide;
+    if (h >= 0) {
+        held_apply(md, h, zc, 1, rows, y);
+        return 0;
+    }
     if (md->lam != NULL)
-        return NULL;
+        return 1;
     const double *ft = pade(md, dt);
-    *failed = ft == NULL;
-    return ft;
+    if (ft == NULL)
+        return -1;
+    columns(ft, zc, md->wide, md->wide, md->n, rows, 1, y);
+    return 0;
 }
 
 /* zc (wide): the compact step vector of z, z up to the occupants' entry, then the heat per state node. */
@@ -1159,15 +1236,19 @@ static void compact(const bear_model *md, const double *z, double *zc)
         zc[lead + k] = csr_row(&md->heat, k, tail);
 }
 
-/* x_next (copies x n) = F(dt) zc for `copies` (<= BLOCK) compact vectors: the held or Pade F, or modally
- * V (e (V^-1 x) + phi (V^-1 Bc zc_rest)). */
+/* x_next (copies x n) = F(dt) zc for `copies` (<= BLOCK) compact vectors: the held Phi (`held_apply`), the Pade
+ * F, or modally V (e (V^-1 x) + phi (V^-1 Bc zc_rest)). */
 static int apply(bear_model *md, double dt, const double *zc, int copies, double *x_next)
 {
-    int n = md->n, wide = md->wide, failed;
-    const double *ft = transposed(md, dt, &failed);
-    if (failed)
-        return 1;
-    if (ft != NULL) {
+    int n = md->n, wide = md->wide, h = held_index(md, dt);
+    if (h >= 0) {
+        held_apply(md, h, zc, copies, n, x_next);
+        return 0;
+    }
+    if (md->lam == NULL) {
+        const double *ft = pade(md, dt);
+        if (ft == NULL)
+            return 1;
         columns(ft, zc, wide, wide, n, n, copies, x_next);
         return 0;
     }
@@ -1415,29 +1496,24 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
 }
 
 /* One controlled step: the free step from x into free_t, the zones' response R (m x m, degC per W) to their air
- * nodes' heat (Step.response: rows, F's zone-air rows over z's air and film blocks, times what one more W
- * changes there), the band's heat q (if on) and, if advance, x at the step's end with it. With an F (a held or
+ * nodes' heat (Step.response: response_t, F's zone-air rows over z's air and film blocks transposed, times what
+ * one more W changes there), the band's heat q (if on) and, if advance, x at the step's end with it. With an F (a held or
  * Pade size) the band is judged on F's zone-air rows alone (its first m rows, the zones' air nodes) and x is one
  * product, of the free or the heated compact vector; modally x is the free step and, heated, F times the change
  * of the compact vector. */
 static int ideal_step(bear_model *md, double dt, double t, double *x, const double *site, const double *q_other,
-                      const double *occupants, int internal_gains, const double *rows,
+                      const double *occupants, int internal_gains, const double *response_t,
                       const unsigned char *controlled, double heating, double cooling, int on, int advance, double *q)
 {
     band_work *w = &md->band;
     double *free_t = w->free_t;
     int n = md->n, m = md->m, air = md->off[BEAR_BLOCK_AIR], films = md->off[BEAR_BLOCK_FILMS];
-    int width = m + md->n_c, failed;
-    const double *ft = transposed(md, dt, &failed);
-    if (failed)
-        return 1;
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], q_other, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
     compact(md, md->z, md->zc);
-    if (ft != NULL)
-        columns(ft, md->zc, md->wide, md->wide, n, m, 1, free_t);
-    else if (apply(md, dt, md->zc, 1, free_t))
+    int modal = direct_rows(md, dt, md->zc, m, free_t);
+    if (modal < 0 || (modal && apply(md, dt, md->zc, 1, free_t)))
         return 1;
     int heated = 0, leaves = 0;
     for (int a = 0; a < m; a++) {
@@ -1456,14 +1532,20 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
             w->d_air[j] = md->envelope ? md->z_end[air + j] - md->z[air + j] : 1.0;
         for (int f = 0; f < md->n_in; f++)
             w->d_film[f] = md->z_end[films + f] - md->z[films + f];
-        for (int i = 0; i < m; i++) { /* a row of rows at a time, read in its order */
-            const double *r = rows + (size_t)i * width;
-            double *b = w->b + (size_t)i * m;
-            for (int j = 0; j < m; j++)
-                b[j] = r[j] * w->d_air[j];
-            for (int f = 0; f < md->n_in; f++)
-                b[md->films_air[f]] += r[m + f] * w->d_film[f];
+        for (int j = 0; j < m; j++) { /* b's column j: zone j's air column, then its films' in their order */
+            double *bt = w->b_t + (size_t)j * m, d = w->d_air[j];
+            const double *r = response_t + (size_t)j * m;
+            for (int i = 0; i < m; i++)
+                bt[i] = r[i] * d;
+            for (int e = w->zone_first[j]; e < w->zone_first[j + 1]; e++) {
+                int f = w->zone_films[e];
+                r = response_t + (size_t)(m + f) * m;
+                d = w->d_film[f];
+                for (int i = 0; i < m; i++)
+                    bt[i] += r[i] * d;
+            }
         }
+        transpose(w->b_t, w->b, m, m);
         if (band_heat(md, free_t, controlled, heating, cooling, w, q))
             return 1;
         for (int a = 0; a < m; a++)
@@ -1472,10 +1554,10 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (!advance)
         return 0;
     if (!heated) {
-        if (ft != NULL)
-            columns(ft, md->zc, md->wide, md->wide, n, n, 1, x);
-        else
+        if (modal)
             memcpy(x, free_t, (size_t)n * sizeof *x);
+        else
+            direct_rows(md, dt, md->zc, n, x);
         return 0;
     }
     for (int a = 0; a < m; a++)
@@ -1484,10 +1566,8 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
                internal_gains, 1, 0.0))
         return 1;
     compact(md, md->z, md->zc_end);
-    if (ft != NULL) {
-        columns(ft, md->zc_end, md->wide, md->wide, n, n, 1, x);
-        return 0;
-    }
+    if (!modal)
+        return direct_rows(md, dt, md->zc_end, n, x) != 0;
     /* the heated step is the free one and F times the change of the compact vector, which only the heat of
      * the air nodes and of their zones' films takes: the product skips the rest, zeros */
     for (int j = 0; j < md->wide; j++)
@@ -1507,6 +1587,7 @@ static int band_ready(bear_model *md)
         return 0;
     int m = md->m, bad = 0;
     w->b = alloc((size_t)m * m, &bad);
+    w->b_t = alloc((size_t)m * m, &bad);
     w->a = alloc((size_t)m * m, &bad);
     w->rhs = alloc((size_t)m, &bad);
     w->target = alloc((size_t)m, &bad);
@@ -1515,15 +1596,26 @@ static int band_ready(bear_model *md)
     w->d_film = alloc((size_t)md->n_in, &bad);
     w->free_t = alloc((size_t)md->n, &bad);
     w->idx = malloc((size_t)m * sizeof *w->idx);
+    w->zone_films = malloc((size_t)(md->n_in ? md->n_in : 1) * sizeof *w->zone_films);
+    w->zone_first = calloc((size_t)m + 1, sizeof *w->zone_first);
     w->on = malloc((size_t)m);
-    if (!bad && w->idx != NULL && w->on != NULL)
+    if (!bad && w->idx != NULL && w->zone_films != NULL && w->zone_first != NULL && w->on != NULL) {
+        for (int f = 0; f < md->n_in; f++) /* counted, then placed in ascending order (idx as each zone's fill) */
+            w->zone_first[md->films_air[f] + 1]++;
+        for (int a = 0; a < m; a++) {
+            w->zone_first[a + 1] += w->zone_first[a];
+            w->idx[a] = w->zone_first[a];
+        }
+        for (int f = 0; f < md->n_in; f++)
+            w->zone_films[w->idx[md->films_air[f]]++] = f;
         return 0;
+    }
     band_release(w);
     return fail(md, "out of memory");
 }
 
 int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, double *x, const double *site,
-                     const double *q_other, const double *occupants, int internal_gains, const double *rows,
+                     const double *q_other, const double *occupants, int internal_gains, const double *response_t,
                      const unsigned char *controlled, double heating, double cooling, const unsigned char *active,
                      double *q)
 {
@@ -1536,19 +1628,19 @@ int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, doub
     int status = band_ready(md);
     for (int k = 0; k < steps && !status; k++)
         status = ideal_step(md, dt, t[k], x, site + (size_t)k * 6, q_other + (size_t)k * m,
-                            occupants ? occupants + (size_t)k * m : NULL, internal_gains, rows, controlled,
+                            occupants ? occupants + (size_t)k * m : NULL, internal_gains, response_t, controlled,
                             heating, cooling, active[k], 1, q + (size_t)k * m);
     return status;
 }
 
 int bear_ideal_heat(bear_model *md, double dt, double t, const double *x, const double *site, const double *q_other,
-                    const double *occupants, int internal_gains, const double *rows, const unsigned char *controlled,
+                    const double *occupants, int internal_gains, const double *response_t, const unsigned char *controlled,
                     double heating, double cooling, double *q)
 {
     md->error[0] = '\0';
     if (check_dt(md, dt))
         return 1;
     /* ideal_step reads x and, not advancing, leaves it as it was */
-    return band_ready(md) || ideal_step(md, dt, t, (double *)x, site, q_other, occupants, internal_gains, rows,
+    return band_ready(md) || ideal_step(md, dt, t, (double *)x, site, q_other, occupants, internal_gains, response_t,
                                         controlled, heating, cooling, 1, 0, q);
 }

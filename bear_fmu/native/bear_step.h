@@ -17,7 +17,7 @@
 extern "C" {
 #endif
 
-#define BEAR_BLOCK_VERSION 1
+#define BEAR_BLOCK_VERSION 2
 
 /* The blocks of z, in the order of stepvector.BLOCKS; the data block's "layout" entry gives each block's first
  * index and size. */
@@ -99,11 +99,12 @@ int bear_step_batch(bear_model *model, double dt, int copies, const double *t, c
  * inputs site (steps x 6: T_out, T_ground, ghi, dni, dhi, activity), the zones' other heat q_other (steps x m, W)
  * and occupants (steps x m, NULL: the nominal), the heat q (steps x m, W, + heating) that brings every controlled
  * zone (controlled, m flags) whose free end-of-step air temperature leaves [heating, cooling] to the band's
- * nearest bound, the zones out of band solved together; none on steps whose active[k] is 0. rows (m x (m +
- * films)): F's zone-air rows over z's air and film blocks, which with what one more W at each air node changes in
- * those blocks (its airflow term, its inside films' settling) give the zones' response to their heat. */
+ * nearest bound, the zones out of band solved together; none on steps whose active[k] is 0. response_t ((m +
+ * films) x m): F's zone-air rows over z's air and film blocks, transposed (a zone's column contiguous), which with
+ * what one more W at each air node changes in those blocks (its airflow term, its inside films' settling) give
+ * the zones' response to their heat. */
 int bear_ideal_loads(bear_model *model, double dt, int steps, const double *t, double *x, const double *site,
-                     const double *q_other, const double *occupants, int internal_gains, const double *rows,
+                     const double *q_other, const double *occupants, int internal_gains, const double *response_t,
                      const unsigned char *controlled, double heating, double cooling, const unsigned char *active,
                      double *q);
 
@@ -111,7 +112,7 @@ int bear_ideal_loads(bear_model *model, double dt, int steps, const double *t, d
  * W) of the step of dt s from x at time t (site: 6 inputs, q_other and occupants: m each), as bear_ideal_loads's
  * step with active 1 gives it; x is left as it is and no step is taken. */
 int bear_ideal_heat(bear_model *model, double dt, double t, const double *x, const double *site, const double *q_other,
-                    const double *occupants, int internal_gains, const double *rows, const unsigned char *controlled,
+                    const double *occupants, int internal_gains, const double *response_t, const unsigned char *controlled,
                     double heating, double cooling, double *q);
 
 /* F (n x size, row-major) of a step of dt s: the block's own where it holds dt, else computed here (modal, or a

@@ -6,10 +6,12 @@ uint64 byte offset from the block's start; then the entries' data, each 8-byte a
 (`bear_step.c`) looks entries up by name and refuses a block whose version or sizes it does not know.
 
 What goes in is what the numpy step uses, as it uses it (`Step` and `EnvelopeGains`), so the two agree to
-round-off: the step's heat map (sparse) and its compact discretisation [A_d | B_w | B_occ | B_heat] for some
-step sizes (F = that with the heat map folded into B_heat, as `step.transition` has it: the C step applies the
-two in turn, a third of the memory traffic under the envelope physics), the continuous model (A, Bc) with its
-modal decomposition for any other size, and under the envelope physics the hourly tables and coefficients.
+round-off: the step's heat map (sparse), the continuous model (A, Bc over the compact step vector [x, weather,
+q_nl, heat per state node]) with its modal decomposition for any step size, and for some step sizes the hold's
+integral Phi (`discretize.hold_integral`): F = [I + Phi A | Phi Bc] with the heat map folded in, as
+`step.transition` has it, which the C step applies as x + Phi (D zc) with D = [A | Bc] sparse, reading Phi (n x n)
+where F would be n x (2n + 4) and, folded, far wider; under the envelope physics the hourly tables and
+coefficients.
 """
 
 from __future__ import annotations
@@ -20,11 +22,12 @@ import numpy as np
 from scipy import sparse
 
 from ..model import BuildingModel
+from ..model.discretize import hold_integral
 from ..model.step import heat_map
 from ..model.statespace import N_WEATHER_INPUTS
 
 MAGIC = b"BEARBLK1"
-VERSION = 1
+VERSION = 2
 NAME_BYTES = 24
 ENTRY = struct.Struct("<24sIIIIQ")
 HEAD = struct.Struct("<8sII")
@@ -37,15 +40,6 @@ def continuous_inputs(model: BuildingModel) -> np.ndarray:
     b = model.ss.B
     b_heat = b[:, N_WEATHER_INPUTS:]
     return np.hstack([b[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None], b_heat])
-
-
-def compact_transition(model: BuildingModel, dt: float) -> np.ndarray:
-    """(states, 2 states + 4): [A_d | the weather's columns | B_heat @ full_occ | B_heat] of the step dt, the
-    pieces of `step.transition` before the heat map is folded in."""
-    d = model.discrete(dt)
-    b_heat = d.B_d[:, N_WEATHER_INPUTS:]
-    return np.hstack([d.A_d, d.B_d[:, :N_WEATHER_INPUTS], (b_heat[:, :model.n_zones] @ model.full_occ)[:, None],
-                      b_heat])
 
 
 def modal(model: BuildingModel, bc: np.ndarray) -> dict[str, np.ndarray] | None:
@@ -113,10 +107,10 @@ def _envelope_entries(model: BuildingModel) -> dict[str, np.ndarray]:
 
 
 def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) -> dict[str, np.ndarray]:
-    """The named arrays of a building model's block, with F held for the step sizes `held_dt` (s)."""
+    """The named arrays of a building model's block, with the step sizes `held_dt` (s) held (their Phi)."""
     lay = model.layout
     bc = continuous_inputs(model)
-    held = [compact_transition(model, dt) for dt in held_dt]
+    held = [hold_integral(model.ss, dt, model.modes) for dt in held_dt]
     e: dict[str, np.ndarray] = {
         "dims": np.array([lay.n_states, lay.n_zones, lay.size, PHYSICS_CODES[model.settings.physics], len(held)],
                          dtype=np.int32),
@@ -128,7 +122,7 @@ def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) 
     }
     if held:
         e["held_dt"] = np.array(held_dt, dtype=float)
-        e["held_F"] = np.vstack(held)
+        e["held_Phi"] = np.vstack(held)
     decomposition = modal(model, bc)
     if decomposition is not None:
         e.update(decomposition)

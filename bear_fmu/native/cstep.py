@@ -248,10 +248,11 @@ class CKernel:
 
 def _controller_tables(t, site, q_other, occupants, rows, controlled) -> tuple[np.ndarray, ...]:
     """The ideal controller's tables as the C loop reads them: t (steps), site (steps, 6), q_other and occupants
-    (steps, m), rows (m, m + films) C-contiguous float64, controlled (m) uint8; copies only where needed."""
+    (steps, m), rows (m, m + films) transposed, C-contiguous float64, controlled (m) uint8; copies only where
+    needed."""
     steps, m = np.shape(q_other)
     return (_doubles(t, (steps,)), _doubles(site, (steps, 6)), _doubles(q_other, (steps, m)),
-            _doubles(occupants, (steps, m)), _doubles(rows, (m, np.shape(rows)[1])),
+            _doubles(occupants, (steps, m)), _doubles(np.transpose(rows), (np.shape(rows)[1], m)),
             np.ascontiguousarray(np.broadcast_to(controlled, (m,)), dtype=np.uint8))
 
 

@@ -5,7 +5,8 @@
  * tests/test_cstep.py's), then one batch step of two copies and one single step of NEW_DT s (a size the block
  * need not hold), and prints the states, one number a line (%.17g); then the ideal controller's heat (STEPS x m)
  * holding every zone in [20, 24] C over STEPS steps of DT s from 21 degC under the same weather, every other
- * step active (its response rows read from the file ROWS: their width w, then m x w numbers).
+ * step active (its response read from the file ROWS: its width w, then the w x m numbers of F's zone-air rows
+ * over z's air and film blocks, transposed).
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,7 +51,7 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < 2 * n; i++)
         printf("%.17g\n", x[i]);
-    double *t = malloc(sizeof(double) * (size_t)steps), *rows = NULL;
+    double *t = malloc(sizeof(double) * (size_t)steps), *response_t = NULL;
     double *site = malloc(sizeof(double) * 6 * (size_t)steps), *q_other = malloc(sizeof(double) * (size_t)steps * m);
     double *heat = malloc(sizeof(double) * (size_t)steps * m);
     unsigned char *controlled = malloc((size_t)m), *active = malloc((size_t)steps);
@@ -61,9 +62,9 @@ int main(int argc, char **argv)
         fb = NULL;
     }
     if (fb != NULL)
-        rows = malloc(sizeof(double) * (size_t)m * (size_t)width);
+        response_t = malloc(sizeof(double) * (size_t)m * (size_t)width);
     for (long i = 0; fb != NULL && i < (long)m * (long)width; i++)
-        if (fscanf(fb, "%lf", &rows[i]) != 1) {
+        if (fscanf(fb, "%lf", &response_t[i]) != 1) {
             fclose(fb);
             fb = NULL;
         }
@@ -84,7 +85,7 @@ int main(int argc, char **argv)
         controlled[a] = 1;
     for (int i = 0; i < n; i++)
         x[i] = 21.0;
-    if (bear_ideal_loads(model, dt, steps, t, x, site, q_other, NULL, 1, rows, controlled, 20.0, 24.0, active,
+    if (bear_ideal_loads(model, dt, steps, t, x, site, q_other, NULL, 1, response_t, controlled, 20.0, 24.0, active,
                          heat)) {
         fprintf(stderr, "%s\n", bear_error(model));
         return 1;
@@ -95,7 +96,7 @@ int main(int argc, char **argv)
     free(x);
     free(q);
     free(block);
-    free(rows);
+    free(response_t);
     free(t);
     free(site);
     free(q_other);
