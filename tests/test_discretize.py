@@ -129,6 +129,25 @@ def test_the_modal_hold_equals_the_exponential(physics):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
 
 
+@pytest.mark.parametrize("physics", ["classic", "envelope"])
+def test_the_hold_s_integral_gives_the_exact_step(physics):
+    """`hold_integral`'s Phi (the C step's held form x + Phi (A x + B u)): I + Phi A equals the augmented
+    exponential's A_d to 1e-12 (the identity's scale) and Phi B its B_d to 1e-12 of its largest entry, from the
+    modes and without them; a step with A = 0 is Phi = dt I."""
+    from bear_fmu.model.discretize import hold_integral
+
+    model = _envelope_model() if physics == "envelope" else _two_zone_model(physics)
+    n = model.n_states
+    for dt in (7.0, 900.0, 86400.0):
+        want = zoh(model.ss, dt)
+        for phi in (hold_integral(model.ss, dt, model.modes), hold_integral(model.ss, dt)):
+            np.testing.assert_allclose(np.eye(n) + phi @ model.ss.A, want.A_d, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(phi @ model.ss.B, want.B_d, rtol=0, atol=1e-12 * np.abs(want.B_d).max())
+    still = StateSpace(A=np.zeros((1, 1)), B=np.ones((1, 4)), state_names=("T[Z]",),
+                       input_names=("T_out", "T_ground", "ghi", "Q[Z]"), n_zones=1)
+    assert hold_integral(still, 900.0)[0, 0] == pytest.approx(900.0, rel=1e-15)
+
+
 def test_a_modal_step_of_any_size_equals_the_exponential():
     """`BuildingModel.any_stepper` (modes, no matrix per size) steps as the expm step with the ramp, to 1e-12."""
     from bear_fmu.model.discretize import DiscreteStateSpace, ramp
