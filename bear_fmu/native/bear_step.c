@@ -230,13 +230,13 @@ static double csr_row(const csr *a, int r, const double *x)
 static int derivative(bear_model *md)
 {
     int n = md->n, cols = n + 4;
-    long nnz = 0;
+    int64_t nnz = 0;
     for (size_t k = 0; k < (size_t)n * n; k++)
         nnz += md->A[k] != 0.0;
     for (size_t k = 0; k < (size_t)n * cols; k++)
         nnz += md->Bc[k] != 0.0;
     if (nnz > INT32_MAX)
-        return fail(md, "the continuous model has %ld nonzero entries, more than a step can index", nnz);
+        return fail(md, "the continuous model has %lld nonzero entries, more than a step can index", (long long)nnz);
     md->d_indptr = malloc((size_t)(n + 1) * sizeof(int32_t));
     md->d_indices = malloc((size_t)(nnz ? nnz : 1) * sizeof(int32_t));
     md->d_data = malloc((size_t)(nnz ? nnz : 1) * sizeof(double));
@@ -1497,8 +1497,8 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
 
 /* One controlled step: the free step from x into free_t, the zones' response R (m x m, degC per W) to their air
  * nodes' heat (Step.response: response_t, F's zone-air rows over z's air and film blocks transposed, times what
- * one more W changes there), the band's heat q (if on) and, if advance, x at the step's end with it. With an F (a held or
- * Pade size) the band is judged on F's zone-air rows alone (its first m rows, the zones' air nodes) and x is one
+ * one more W changes there), the band's heat q (if on) and, if advance, x at the step's end with it. At a held or
+ * Pade size the band is judged on the zone-air rows alone (the first m, the zones' air nodes) and x is one
  * product, of the free or the heated compact vector; modally x is the free step and, heated, F times the change
  * of the compact vector. */
 static int ideal_step(bear_model *md, double dt, double t, double *x, const double *site, const double *q_other,
@@ -1634,8 +1634,8 @@ int bear_ideal_loads(bear_model *md, double dt, int steps, const double *t, doub
 }
 
 int bear_ideal_heat(bear_model *md, double dt, double t, const double *x, const double *site, const double *q_other,
-                    const double *occupants, int internal_gains, const double *response_t, const unsigned char *controlled,
-                    double heating, double cooling, double *q)
+                    const double *occupants, int internal_gains, const double *response_t,
+                    const unsigned char *controlled, double heating, double cooling, double *q)
 {
     md->error[0] = '\0';
     if (check_dt(md, dt))

@@ -112,8 +112,8 @@ int bear_ideal_loads(bear_model *model, double dt, int steps, const double *t, d
  * W) of the step of dt s from x at time t (site: 6 inputs, q_other and occupants: m each), as bear_ideal_loads's
  * step with active 1 gives it; x is left as it is and no step is taken. */
 int bear_ideal_heat(bear_model *model, double dt, double t, const double *x, const double *site, const double *q_other,
-                    const double *occupants, int internal_gains, const double *response_t, const unsigned char *controlled,
-                    double heating, double cooling, double *q);
+                    const double *occupants, int internal_gains, const double *response_t,
+                    const unsigned char *controlled, double heating, double cooling, double *q);
 
 /* F (n x size, row-major) of a step of dt s: the block's own where it holds dt, else computed here (modal, or a
  * scaling-and-squaring Pade exponential). */

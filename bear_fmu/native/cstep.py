@@ -26,7 +26,7 @@ LIBRARY_STEM = "_bear_step"
 NOT_BUILT = "the C step was not built with this install (no C compiler?): reinstall with one"
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _D = ctypes.c_double
-MIN_WORK_PER_THREAD = 2_000_000  # multiply-adds (about 2 n^2 a copy: its n x n product and vector) worth a thread's hand-off
+MIN_WORK_PER_THREAD = 2_000_000  # multiply-adds (about 2 n^2 a copy: its n x n product, its vector) per thread
 
 
 def batch_threads() -> int:
