@@ -69,9 +69,7 @@ struct bear_model {
     csr heat; /* the heat map: z's heat entries -> heat per state node */
     int off[BEAR_N_BLOCKS], len[BEAR_N_BLOCKS];
     const double *full_occ, *A, *Bc, *spread, *held_dt, *held_Phi;
-    csr D; /* [A | Bc] (n x wide), exact zeros left out: the compact vector's derivative dx/dt = D zc */
-    int32_t *d_indptr, *d_indices;
-    double *d_data;
+    csr D; /* [A | Bc] (n x wide) sparse: the compact vector's derivative dx/dt = D zc */
     const double *lam, *V, *Vinv, *Q;
     /* envelope */
     int envelope, has_sun, has_solar, has_sched, shared_hours;
@@ -224,41 +222,6 @@ static double csr_row(const csr *a, int r, const double *x)
     for (; e < end; e++)
         acc0 += a->data[e] * x[a->indices[e]];
     return (acc0 + acc1) + (acc2 + acc3);
-}
-
-/* D = [A | Bc] in compressed rows (owned, from the block's dense A and Bc); 1 if out of memory or too large. */
-static int derivative(bear_model *md)
-{
-    int n = md->n, cols = n + 4;
-    int64_t nnz = 0;
-    for (size_t k = 0; k < (size_t)n * n; k++)
-        nnz += md->A[k] != 0.0;
-    for (size_t k = 0; k < (size_t)n * cols; k++)
-        nnz += md->Bc[k] != 0.0;
-    if (nnz > INT32_MAX)
-        return fail(md, "the continuous model has %lld nonzero entries, more than a step can index", (long long)nnz);
-    md->d_indptr = malloc((size_t)(n + 1) * sizeof(int32_t));
-    md->d_indices = malloc((size_t)(nnz ? nnz : 1) * sizeof(int32_t));
-    md->d_data = malloc((size_t)(nnz ? nnz : 1) * sizeof(double));
-    if (md->d_indptr == NULL || md->d_indices == NULL || md->d_data == NULL)
-        return fail(md, "out of memory");
-    int32_t e = 0;
-    for (int i = 0; i < n; i++) {
-        md->d_indptr[i] = e;
-        for (int j = 0; j < n; j++) {
-            double a = md->A[(size_t)i * n + j];
-            if (a != 0.0)
-                md->d_indices[e] = j, md->d_data[e++] = a;
-        }
-        for (int j = 0; j < cols; j++) {
-            double b = md->Bc[(size_t)i * cols + j];
-            if (b != 0.0)
-                md->d_indices[e] = n + j, md->d_data[e++] = b;
-        }
-    }
-    md->d_indptr[n] = e;
-    md->D.indptr = md->d_indptr, md->D.indices = md->d_indices, md->D.data = md->d_data;
-    return 0;
 }
 
 static int open_envelope(bear_model *md)
@@ -418,6 +381,8 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         }
         if (!bad)
             bad = open_csr(md, "heat", "heat map", n, md->tail, &md->heat);
+        if (!bad)
+            bad = open_csr(md, "D", "derivative", n, md->wide, &md->D);
         md->lam = entry(md, "modal_lambda", 0, n, 1, &bad);
         if (md->lam != NULL) {
             md->V = required(md, "modal_V", 0, n, n, &bad);
@@ -436,8 +401,6 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         if (md->n_held > 0 && (md->held_PhiT = alloc((size_t)md->n_held * n * n, &bad)) != NULL)
             for (int h = 0; h < md->n_held; h++)
                 transpose(md->held_Phi + (size_t)h * n * n, md->held_PhiT + (size_t)h * n * n, n, n);
-        if (!bad && derivative(md))
-            bad = 1;
         if (md->lam != NULL) {
             if ((md->Vinv_T = alloc((size_t)n * n, &bad)) != NULL)
                 transpose(md->Vinv, md->Vinv_T, n, n);
@@ -519,9 +482,6 @@ void bear_close(bear_model *md)
     free(md->y2);
     free(md->y3);
     free(md->held_PhiT);
-    free(md->d_indptr);
-    free(md->d_indices);
-    free(md->d_data);
     free(md->Vinv_T);
     free(md->V_T);
     free(md->Q_T);
@@ -1208,13 +1168,14 @@ static void held_apply(bear_model *md, int h, const double *zc, int copies, int 
             x_next[(size_t)c * n + i] += zc[(size_t)c * wide + i];
 }
 
-/* y's first `rows` entries of F(dt) zc for one compact vector where F's rows can be taken alone (a held or a
- * Pade size): 0; 1 for a modal size (nothing done: its product takes every row, `apply`); -1 on failure. */
-static int direct_rows(bear_model *md, double dt, const double *zc, int rows, double *y)
+/* y's first `rows` entries of F(dt) zc for `copies` (<= BLOCK) compact vectors where F's rows can be taken alone
+ * (a held or a Pade size): 0; 1 for a modal size (nothing done: its product takes every row, `apply`); -1 on
+ * failure. */
+static int direct_rows(bear_model *md, double dt, const double *zc, int copies, int rows, double *y)
 {
     int h = held_index(md, dt);
     if (h >= 0) {
-        held_apply(md, h, zc, 1, rows, y);
+        held_apply(md, h, zc, copies, rows, y);
         return 0;
     }
     if (md->lam != NULL)
@@ -1222,7 +1183,7 @@ static int direct_rows(bear_model *md, double dt, const double *zc, int rows, do
     const double *ft = pade(md, dt);
     if (ft == NULL)
         return -1;
-    columns(ft, zc, md->wide, md->wide, md->n, rows, 1, y);
+    columns(ft, zc, md->wide, md->wide, md->n, rows, copies, y);
     return 0;
 }
 
@@ -1240,18 +1201,9 @@ static void compact(const bear_model *md, const double *z, double *zc)
  * F, or modally V (e (V^-1 x) + phi (V^-1 Bc zc_rest)). */
 static int apply(bear_model *md, double dt, const double *zc, int copies, double *x_next)
 {
-    int n = md->n, wide = md->wide, h = held_index(md, dt);
-    if (h >= 0) {
-        held_apply(md, h, zc, copies, n, x_next);
-        return 0;
-    }
-    if (md->lam == NULL) {
-        const double *ft = pade(md, dt);
-        if (ft == NULL)
-            return 1;
-        columns(ft, zc, wide, wide, n, n, copies, x_next);
-        return 0;
-    }
+    int n = md->n, wide = md->wide, modal = direct_rows(md, dt, zc, copies, n, x_next);
+    if (modal <= 0)
+        return modal < 0;
     const double *factors = modal_factors(md, dt);
     if (factors == NULL)
         return 1;
@@ -1512,7 +1464,7 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
                internal_gains, 1, 0.0))
         return 1;
     compact(md, md->z, md->zc);
-    int modal = direct_rows(md, dt, md->zc, m, free_t);
+    int modal = direct_rows(md, dt, md->zc, 1, m, free_t);
     if (modal < 0 || (modal && apply(md, dt, md->zc, 1, free_t)))
         return 1;
     int heated = 0, leaves = 0;
@@ -1554,10 +1506,9 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (!advance)
         return 0;
     if (!heated) {
-        if (modal)
-            memcpy(x, free_t, (size_t)n * sizeof *x);
-        else
-            direct_rows(md, dt, md->zc, n, x);
+        if (!modal)
+            return direct_rows(md, dt, md->zc, 1, n, x) != 0;
+        memcpy(x, free_t, (size_t)n * sizeof *x);
         return 0;
     }
     for (int a = 0; a < m; a++)
@@ -1567,7 +1518,7 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
         return 1;
     compact(md, md->z, md->zc_end);
     if (!modal)
-        return direct_rows(md, dt, md->zc_end, n, x) != 0;
+        return direct_rows(md, dt, md->zc_end, 1, n, x) != 0;
     /* the heated step is the free one and F times the change of the compact vector, which only the heat of
      * the air nodes and of their zones' films takes: the product skips the rest, zeros */
     for (int j = 0; j < md->wide; j++)

@@ -9,9 +9,9 @@ What goes in is what the numpy step uses, as it uses it (`Step` and `EnvelopeGai
 round-off: the step's heat map (sparse), the continuous model (A, Bc over the compact step vector [x, weather,
 q_nl, heat per state node]) with its modal decomposition for any step size, and for some step sizes the hold's
 integral Phi (`discretize.hold_integral`): F = [I + Phi A | Phi Bc] with the heat map folded in, as
-`step.transition` has it, which the C step applies as x + Phi (D zc) with D = [A | Bc] sparse, reading Phi (n x n)
-where F would be n x (2n + 4) and, folded, far wider; under the envelope physics the hourly tables and
-coefficients.
+`step.transition` has it, which the C step applies as x + Phi (D zc) with D = [A | Bc] (sparse, its own entry),
+reading Phi (n x n) where F would be n x (2n + 4) and, folded, far wider; under the envelope physics the hourly
+tables and coefficients.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..model.step import heat_map
 from ..model.statespace import N_WEATHER_INPUTS
 
 MAGIC = b"BEARBLK1"
-VERSION = 2
+VERSION = 3
 NAME_BYTES = 24
 ENTRY = struct.Struct("<24sIIIIQ")
 HEAD = struct.Struct("<8sII")
@@ -118,6 +118,7 @@ def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) 
         "full_occ": np.asarray(model.full_occ, dtype=float),
         "A": model.ss.A, "Bc": bc,
         **_csr("heat", heat_map(model)),
+        **_csr("D", np.hstack([model.ss.A, bc])),  # the compact vector's derivative, which a held step takes
         "spread": model.zone_spread(),
     }
     if held:
