@@ -94,7 +94,7 @@ struct bear_model {
      * that vectorises and skips z's zeros (nights, no occupants) */
     double *held_PhiT, *Vinv_T, *Q_T, *V_T;
     /* workspace */
-    double *z, *zc, *t_nodes, *s, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
+    double *z, *zc, *lanes, *t_nodes, *s, *root, *across, *zone_a, *zone_b, *zone_c, *airflow, *y1, *y2, *y3;
     double *z_end, *zc_end, *x_held, *x_end; /* a first-order hold's end vector, F z and the end state; the
                                                * ideal step's heated change of zc and its product too */
     cached modal_cache[MODAL_CACHE], pade_cache[PADE_CACHE], ramp_cache[PADE_CACHE];
@@ -224,6 +224,82 @@ static double csr_row(const csr *a, int r, const double *x)
     return (acc0 + acc1) + (acc2 + acc3);
 }
 
+/* The copies' products of a sparse matrix's rows share each entry's load: x's columns interleaved copy by copy
+ * (BLOCK lanes, `lanes`), every copy's sum that of csr_row in the same order, so the same numbers. */
+#define CSR_LANES_BODY                                                                                         \
+    {                                                                                                          \
+        for (int r = 0; r < rows; r++) {                                                                       \
+            double acc0[BLOCK] = {0.0}, acc1[BLOCK] = {0.0}, acc2[BLOCK] = {0.0}, acc3[BLOCK] = {0.0};         \
+            int32_t e = a->indptr[r], end = a->indptr[r + 1];                                                  \
+            for (; e + 4 <= end; e += 4) {                                                                     \
+                const double *restrict x0 = xt + (size_t)a->indices[e] * BLOCK,                                \
+                                       *restrict x1 = xt + (size_t)a->indices[e + 1] * BLOCK,                  \
+                                       *restrict x2 = xt + (size_t)a->indices[e + 2] * BLOCK,                  \
+                                       *restrict x3 = xt + (size_t)a->indices[e + 3] * BLOCK;                  \
+                double d0 = a->data[e], d1 = a->data[e + 1], d2 = a->data[e + 2], d3 = a->data[e + 3];         \
+                for (int l = 0; l < BLOCK; l++) {                                                              \
+                    acc0[l] += d0 * x0[l];                                                                     \
+                    acc1[l] += d1 * x1[l];                                                                     \
+                    acc2[l] += d2 * x2[l];                                                                     \
+                    acc3[l] += d3 * x3[l];                                                                     \
+                }                                                                                              \
+            }                                                                                                  \
+            for (; e < end; e++) {                                                                             \
+                const double *restrict x0 = xt + (size_t)a->indices[e] * BLOCK;                                \
+                double d0 = a->data[e];                                                                        \
+                for (int l = 0; l < BLOCK; l++)                                                                \
+                    acc0[l] += d0 * x0[l];                                                                     \
+            }                                                                                                  \
+            for (int c = 0; c < copies; c++)                                                                   \
+                y[(size_t)c * ystride + r] = (acc0[c] + acc1[c]) + (acc2[c] + acc3[c]);                        \
+        }                                                                                                      \
+    }
+
+static void csr_lanes_baseline(const csr *a, int rows, const double *restrict xt, int copies,
+                               double *restrict y, size_t ystride) CSR_LANES_BODY
+
+#if defined(__GNUC__) && defined(__x86_64__)
+static int has_avx2(void)
+{
+    static int avx2 = -1;
+    if (avx2 < 0)
+        avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
+    return avx2;
+}
+
+/* compiled for AVX2 as `columns_avx2` is, chosen at run time */
+__attribute__((target("avx2"))) static void csr_lanes_avx2(const csr *a, int rows, const double *restrict xt,
+                                                           int copies, double *restrict y,
+                                                           size_t ystride) CSR_LANES_BODY
+#endif
+
+/* y[c * ystride + r] = row r of a times copy c of x (x[c * xstride], cols entries), r < rows, c < copies (<=
+ * BLOCK): csr_row's numbers, each entry loaded once for all copies. */
+static void csr_copies(bear_model *md, const csr *a, int rows, int cols, const double *x, size_t xstride,
+                       int copies, double *y, size_t ystride)
+{
+    if (copies == 1) {
+        for (int r = 0; r < rows; r++)
+            y[r] = csr_row(a, r, x);
+        return;
+    }
+    double *xt = md->lanes;
+    for (int j = 0; j < cols; j++) {
+        double *lane = xt + (size_t)j * BLOCK;
+        for (int c = 0; c < copies; c++)
+            lane[c] = x[(size_t)c * xstride + j];
+        for (int c = copies; c < BLOCK; c++)
+            lane[c] = 0.0;
+    }
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (has_avx2()) {
+        csr_lanes_avx2(a, rows, xt, copies, y, ystride);
+        return;
+    }
+#endif
+    csr_lanes_baseline(a, rows, xt, copies, y, ystride);
+}
+
 static int open_envelope(bear_model *md)
 {
     int bad = 0, m = md->m, size = md->size;
@@ -321,8 +397,9 @@ static int open_envelope(bear_model *md)
     } else if (n_out > 0) {
         return fail(md, "data block: exterior films need the schedules' wind");
     }
-    md->t_nodes = alloc((size_t)md->n_rows, &bad);
+    md->t_nodes = alloc((size_t)BLOCK * md->n_rows, &bad);
     md->s = alloc((size_t)md->n_c, &bad);
+    md->root = alloc((size_t)md->n_c, &bad);
     md->across = alloc((size_t)md->n_c, &bad);
     return bad ? fail(md, "out of memory") : 0;
 }
@@ -409,7 +486,9 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
             if ((md->Q_T = alloc((size_t)n * cols, &bad)) != NULL)
                 transpose(md->Q, md->Q_T, n, cols);
         }
-        md->z = alloc((size_t)md->size, &bad);
+        md->z = alloc((size_t)BLOCK * md->size, &bad);
+        int lanes = md->wide > md->tail ? md->wide : md->tail;
+        md->lanes = alloc((size_t)BLOCK * (lanes > md->prefix ? lanes : md->prefix), &bad);
         md->z_end = alloc((size_t)md->size, &bad);
         md->zc_end = alloc((size_t)md->wide, &bad);
         md->x_held = alloc((size_t)md->n, &bad);
@@ -418,7 +497,7 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         md->zone_a = alloc((size_t)md->m, &bad);
         md->zone_b = alloc((size_t)md->m, &bad);
         md->zone_c = alloc((size_t)md->m, &bad);
-        md->airflow = alloc((size_t)md->m, &bad);
+        md->airflow = alloc((size_t)BLOCK * md->m, &bad);
         md->y1 = alloc((size_t)BLOCK * md->n, &bad);
         md->y2 = alloc((size_t)BLOCK * md->n, &bad);
         md->y3 = alloc((size_t)BLOCK * md->n, &bad);
@@ -467,8 +546,10 @@ void bear_close(bear_model *md)
     free(md->f_conv);
     free(md->t_nodes);
     free(md->s);
+    free(md->root);
     free(md->across);
     free(md->z);
+    free(md->lanes);
     free(md->z_end);
     free(md->zc_end);
     free(md->x_held);
@@ -550,9 +631,9 @@ static int hour_of(double t, int n, double *share)
 static double clip(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 /* gains._radiant_heat: the inside long-wave links' corrections from the faces' and stars' temperatures. */
-static void radiant_heat(bear_model *md, double *z)
+static void radiant_heat(bear_model *md, double *z, const double *t_nodes)
 {
-    const double *t_nodes = md->t_nodes, *star0 = md->t_nodes + md->n_c;
+    const double *star0 = t_nodes + md->n_c;
     double *num = md->zone_a, *den = md->zone_b, *s = md->s;
     for (int a = 0; a < md->m; a++)
         num[a] = den[a] = 0.0;
@@ -572,53 +653,96 @@ static void radiant_heat(bear_model *md, double *z)
         links[i] = s[i] * (num[md->films_air[i]] - t_nodes[i]);
 }
 
-/* The cube root to 1e-15 of libm's cbrt (np.cbrt's) in half its time, for the films: a guess from the
- * exponent's bits (a third of them), two Halley iterations y (y^3 + 2a) / (2 y^3 + a), whose error cubes (3 % ->
- * 1e-5 -> 1e-14), and a Newton step for the last bits; zero, the extremes, infinite and NaN go to cbrt. */
-static double cube_root(double v)
-{
-    double a = fabs(v);
-    if (!(a >= 1e-300 && a <= 1e300)) /* where y^3 and 2 y^3 + a stay normal */
-        return cbrt(v);
-    uint64_t bits;
-    memcpy(&bits, &a, sizeof bits);
-    bits = bits / 3 + UINT64_C(0x2A9F7893782DA1CE);
-    double y;
-    memcpy(&y, &bits, sizeof y);
-    for (int i = 0; i < 2; i++) {
-        double y3 = y * y * y;
-        y *= (y3 + 2.0 * a) / (2.0 * y3 + a);
+/* Each face's film conductance change s (W/K) at the hour k (-1: no schedules) from its temperature difference
+ * d = t_face - across (K, into s on entry), for the n_c faces, inside ones first (gains._film_heat). The cube root
+ * |d|^(1/3), to 1e-15 of libm's cbrt (np.cbrt's) in a fraction of its time: a guess from the high word's bits (a
+ * third of them: the multiply-shift is the division by 3 of a 32-bit word, which vectorises), two Halley
+ * iterations y (y^3 + 2a) / (2 y^3 + a), whose error cubes (3 % -> 1e-5 -> 1e-14), and a Newton step for the last
+ * bits; zero, the extremes, infinite and NaN go to cbrt. No branch but the rare one to cbrt, so that the faces'
+ * loops vectorise. */
+#define FILM_BODY                                                                                              \
+    {                                                                                                          \
+        int n_c = md->n_c, n_in = md->n_in, n_out = n_c - n_in;                                                \
+        const double *sign = md->walton, *unstable = md->walton + n_c, *stable = md->walton + 2 * n_c;         \
+        const double *area = md->film_area, *nominal = md->film_nominal, *g = md->film_g;                      \
+        for (int j = 0; j < n_c; j++) {                                                                        \
+            double v = s[j], y;                                                                                \
+            pun p;                                                                                             \
+            p.d = fabs(v);                                                                                     \
+            double a = p.d;                                                                                    \
+            p.u = (((p.u >> 32) * UINT64_C(0xAAAAAAAB) >> 33) + UINT64_C(715094163)) << 32;                   \
+            y = p.d;                                                                                           \
+            for (int i = 0; i < 2; i++) {                                                                      \
+                double y3 = y * y * y;                                                                         \
+                y *= (y3 + 2.0 * a) / (2.0 * y3 + a);                                                          \
+            }                                                                                                  \
+            y -= (y - a / (y * y)) / 3.0;                                                                      \
+            root[j] = v < 0.0 ? -y : y;                                                                        \
+        }                                                                                                      \
+        for (int j = 0; j < n_c; j++) {                                                                        \
+            double a = fabs(s[j]);                                                                             \
+            if (!(a >= 1e-300 && a <= 1e300)) /* where y^3 and 2 y^3 + a stay normal */                        \
+                root[j] = cbrt(s[j]);                                                                          \
+        }                                                                                                      \
+        for (int j = 0; j < n_c; j++) {                                                                        \
+            double a = root[j], h = a * sign[j] > 0.0 ? unstable[j] : stable[j];                               \
+            h *= fabs(a);                                                                                      \
+            s[j] = h < H_CONV_MIN ? H_CONV_MIN : h;                                                            \
+        }                                                                                                      \
+        if (md->forced != NULL)                                                                                \
+            for (int o = 0; o < n_out; o++) {                                                                  \
+                double t_k = t_face[n_in + o] + KELVIN, a_k = across[n_in + o] + KELVIN;                       \
+                s[n_in + o] += md->forced[(size_t)k * n_out + o]                                               \
+                               + md->film_eps[o] * (t_k * t_k + a_k * a_k) * (t_k + a_k) - md->film_hr[o];     \
+            }                                                                                                  \
+        for (int j = 0; j < n_c; j++) {                                                                        \
+            double dg = area[j] * (s[j] - nominal[j]);                                                         \
+            s[j] = dg * g[j] / (g[j] + dg); /* dg / (1 + dg / G_f), one division */                            \
+        }                                                                                                      \
     }
-    y -= (y - a / (y * y)) / 3.0;
-    return v < 0.0 ? -y : y;
+
+typedef union {
+    double d;
+    uint64_t u;
+} pun;
+
+static void film_conductances_baseline(const bear_model *md, int k, const double *restrict t_face,
+                                       const double *restrict across, double *restrict root,
+                                       double *restrict s) FILM_BODY
+
+#if defined(__GNUC__) && defined(__x86_64__)
+__attribute__((target("avx2"))) static void film_conductances_avx2(const bear_model *md, int k,
+                                                                   const double *restrict t_face,
+                                                                   const double *restrict across,
+                                                                   double *restrict root,
+                                                                   double *restrict s) FILM_BODY
+#endif
+
+static void film_conductances(bear_model *md, int k, const double *t_face, const double *across, double *s)
+{
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (has_avx2()) {
+        film_conductances_avx2(md, k, t_face, across, md->root, s);
+        return;
+    }
+#endif
+    film_conductances_baseline(md, k, t_face, across, md->root, s);
 }
 
 /* gains._film_heat: each face's film correction at the hour k (-1: no schedules), the zones' airflow beyond the
- * matrix's (W/K, NULL: none) settling with their inside films. */
-static void film_heat(bear_model *md, double *z, int k, const double *airflow)
+ * matrix's (W/K, NULL: none) settling with their inside films, from the faces' and stars' temperatures t_nodes
+ * (the face rows times z). */
+static void film_heat(bear_model *md, double *z, int k, const double *airflow, const double *t_nodes)
 {
-    for (int r = 0; r < md->n_rows; r++)
-        md->t_nodes[r] = csr_row(&md->face, r, z);
-    radiant_heat(md, z);
-    const double *t_face = md->t_nodes, *sign = md->walton, *unstable = md->walton + md->n_c,
-                 *stable = md->walton + 2 * md->n_c;
+    radiant_heat(md, z, t_nodes);
+    const double *t_face = t_nodes;
     double t_out = z[md->off[BEAR_BLOCK_WEATHER]], *across = md->across, *s = md->s;
-    int n_in = md->n_in, n_out = md->n_c - n_in;
+    int n_in = md->n_in;
     for (int j = 0; j < md->n_c; j++) {
         across[j] = j < n_in ? z[md->films_air[j]] : t_out;
-        double a = cube_root(t_face[j] - across[j]);
-        double h = a * sign[j] > 0.0 ? unstable[j] : stable[j];
-        h *= fabs(a);
-        h = h < H_CONV_MIN ? H_CONV_MIN : h;
-        if (j >= n_in && md->forced != NULL) {
-            int o = j - n_in;
-            double t_k = t_face[j] + KELVIN, a_k = across[j] + KELVIN;
-            h += md->forced[(size_t)k * n_out + o] + md->film_eps[o] * (t_k * t_k + a_k * a_k) * (t_k + a_k)
-                 - md->film_hr[o];
-        }
-        double dg = md->film_area[j] * (h - md->film_nominal[j]);
-        s[j] = dg * md->film_g[j] / (md->film_g[j] + dg); /* dg / (1 + dg / G_f), one division */
+        s[j] = t_face[j] - across[j];
     }
+    film_conductances(md, k, t_face, across, s);
     double *films = z + md->off[BEAR_BLOCK_FILMS];
     if (n_in > 0) {
         /* the air settles from its own balance T_0, before any film's correction (gains.py) */
@@ -674,12 +798,13 @@ int bear_people_heat(bear_model *md, double t, const double *t_air, double *heat
     return 0;
 }
 
-/* gains.EnvelopeGains.fill: sources, films and the airflow term, z's state, weather and air heat being set. */
-static int fill(bear_model *md, double *z, double t, double dni, double dhi, int internal_gains, int people,
-                double later)
+/* gains.EnvelopeGains.fill up to the films: the sources and, with schedules, the hour *k and the zones' airflow
+ * beyond the matrix's dg (m, W/K); z's state, weather and air heat being set. */
+static int fill_sources(bear_model *md, double *z, double t, double dni, double dhi, int internal_gains, int people,
+                        double later, int *k, double *dg)
 {
-    int m = md->m, w = md->off[BEAR_BLOCK_WEATHER], k = 0;
-    double *air = z + md->off[BEAR_BLOCK_AIR];
+    int m = md->m, w = md->off[BEAR_BLOCK_WEATHER];
+    *k = 0;
     if (md->has_sun) {
         double ghi = z[w + 2];
         if (!md->has_solar) {
@@ -695,32 +820,30 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
             for (int c = 0; c < md->n_sun; c++)
                 sun[c] = dni * rows[c] + dni_f * rows[md->n_sun + c] + dhi * rows[2 * md->n_sun + c]
                          + ghi * rows[3 * md->n_sun + c];
-            k = i;
+            *k = i;
         }
     }
-    if (!md->has_sched) {
-        film_heat(md, z, -1, NULL);
+    if (!md->has_sched)
         return 0;
-    }
     if (!(md->shared_hours && md->has_solar)) {
         double f;
-        k = hour_of(t, md->n_hours, &f);
+        *k = hour_of(t, md->n_hours, &f);
     }
+    int h = *k;
     double t_out = z[w], *conv = z + md->off[BEAR_BLOCK_CONVECTIVE], *rad = z + md->off[BEAR_BLOCK_RADIANT];
     double *internal = conv; /* convective, radiant and short-wave blocks are contiguous */
     for (int c = 0; c < 3 * m; c++)
-        internal[c] = internal_gains ? md->gains_h[(size_t)k * 3 * m + c] : 0.0;
-    if (people && md->occupied[k]) {
-        people_in_hour(md, k, z, md->zone_a);
+        internal[c] = internal_gains ? md->gains_h[(size_t)h * 3 * m + c] : 0.0;
+    if (people && md->occupied[h]) {
+        people_in_hour(md, h, z, md->zone_a);
         for (int a = 0; a < m; a++) {
             conv[a] += md->f_conv[a] * md->zone_a[a];
             rad[a] += md->f_rad[a] * md->zone_a[a];
         }
     }
-    z[md->off[BEAR_BLOCK_SKY]] = md->sky_h[k];
-    double *dg = md->airflow, *share = md->zone_a;
+    z[md->off[BEAR_BLOCK_SKY]] = md->sky_h[h];
     for (int a = 0; a < m; a++)
-        dg[a] = md->dg_h[(size_t)k * m + a];
+        dg[a] = md->dg_h[(size_t)h * m + a];
     if (md->n_vent > 0) {
         const double *lim = md->vent_limits;
         int nv = md->n_vent;
@@ -728,18 +851,31 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
             double t_v = z[md->vent_zone[v]];
             int runs = lim[v] <= t_v && t_v <= lim[nv + v] && lim[2 * nv + v] <= t_out && t_out <= lim[3 * nv + v]
                        && t_v - t_out >= lim[4 * nv + v];
-            double g = md->vent_g[(size_t)k * nv + v];
+            double g = md->vent_g[(size_t)h * nv + v];
             if (md->vent_stack != NULL) {
                 double dt = fabs(t_v - t_out);
                 double c_d = isnan(md->vent_discharge[v]) ? 0.40 + 0.0045 * dt : md->vent_discharge[v];
                 /* sqrt(a^2 + b^2), not hypot: libm's hypot would ask for a glibc of 2022 (2.35) */
-                double stack = c_d * md->vent_stack[(size_t)k * nv + v] * sqrt(dt / (t_v + KELVIN));
+                double stack = c_d * md->vent_stack[(size_t)h * nv + v] * sqrt(dt / (t_v + KELVIN));
                 g = sqrt(g * g + stack * stack);
             }
             dg[md->vent_zone[v]] += runs ? g : 0.0;
         }
     }
-    film_heat(md, z, k, dg);
+    return 0;
+}
+
+/* gains.EnvelopeGains.fill from the films on: films, long-wave links and the airflow term, from fill_sources's
+ * hour k and airflow dg and the faces' and stars' temperatures t_nodes. */
+static void fill_films(bear_model *md, double *z, int k, const double *dg, const double *t_nodes)
+{
+    if (!md->has_sched) {
+        film_heat(md, z, -1, NULL, t_nodes);
+        return;
+    }
+    int m = md->m;
+    double t_out = z[md->off[BEAR_BLOCK_WEATHER]], *air = z + md->off[BEAR_BLOCK_AIR], *share = md->zone_a;
+    film_heat(md, z, k, dg, t_nodes);
     for (int a = 0; a < m; a++)
         share[a] = dg[a] * md->g_air[a] / (md->g_air[a] + dg[a]);
     /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
@@ -749,29 +885,46 @@ static int fill(bear_model *md, double *z, double t, double dni, double dhi, int
     }
     for (int a = 0; a < m; a++)
         air[a] += md->zone_c[a];
-    return 0;
 }
 
-/* step.Step.vector: the step vector of one building into z. */
-static int vector(bear_model *md, double *z, double t, const double *x, double t_out, double t_ground, double ghi,
-                  double dni, double dhi, const double *q_air, double activity, const double *occupants,
-                  int internal_gains, int people, double later)
+/* step.Step.vector up to the faces' temperatures (which read z up to the sources): state, weather, air heat and
+ * the envelope's sources; *k and dg (m) for vector_end. */
+static int vector_begin(bear_model *md, double *z, double t, const double *x, double t_out, double t_ground,
+                        double ghi, double dni, double dhi, const double *q_air, int internal_gains, int people,
+                        double later, int *k, double *dg)
 {
-    int n = md->n, m = md->m, w = md->off[BEAR_BLOCK_WEATHER], o = md->off[BEAR_BLOCK_OCCUPANTS];
+    int n = md->n, m = md->m, w = md->off[BEAR_BLOCK_WEATHER];
     double *air = z + md->off[BEAR_BLOCK_AIR];
     memcpy(z, x, (size_t)n * sizeof *z);
     z[w] = t_out;
     z[w + 1] = t_ground;
     z[w + 2] = ghi;
-    z[o] = 0.0; /* read (times zero) by the airflow balance before it is set below */
-    double sum = 0.0;
-    for (int a = 0; a < m; a++)
-        sum += x[a];
-    double t_mean = sum * (1.0 / m);
+    z[md->off[BEAR_BLOCK_OCCUPANTS]] = 0.0; /* read (times zero) by the airflow balance before it is set below */
     for (int a = 0; a < m; a++)
         air[a] = q_air ? q_air[a] : 0.0;
-    if (md->envelope && fill(md, z, t, dni, dhi, internal_gains, people, later))
-        return 1;
+    *k = 0;
+    return md->envelope && fill_sources(md, z, t, dni, dhi, internal_gains, people, later, k, dg);
+}
+
+/* The faces' and radiant stars' temperatures t_nodes (copies x n_rows) of `copies` (<= BLOCK) vectors z (copies
+ * x size). */
+static void faces(bear_model *md, const double *z, int copies, double *t_nodes)
+{
+    csr_copies(md, &md->face, md->n_rows, md->prefix, z, (size_t)md->size, copies, t_nodes, (size_t)md->n_rows);
+}
+
+/* step.Step.vector from the films on: the envelope's films and airflow, then the occupants' heat. */
+static void vector_end(bear_model *md, double *z, int k, const double *dg, const double *t_nodes, double activity,
+                       const double *occupants)
+{
+    int m = md->m, o = md->off[BEAR_BLOCK_OCCUPANTS];
+    double *air = z + md->off[BEAR_BLOCK_AIR];
+    if (md->envelope)
+        fill_films(md, z, k, dg, t_nodes);
+    double sum = 0.0;
+    for (int a = 0; a < m; a++)
+        sum += z[a];
+    double t_mean = sum * (1.0 / m);
     double q_nl = sensible_heat_nonlinear(activity, t_mean);
     if (occupants == NULL) {
         z[o] = q_nl;
@@ -783,6 +936,20 @@ static int vector(bear_model *md, double *z, double t, const double *x, double t
             air[a] += occupants[a] * q_nl;
         }
     }
+}
+
+/* step.Step.vector: the step vector of one building into z. */
+static int vector(bear_model *md, double *z, double t, const double *x, double t_out, double t_ground, double ghi,
+                  double dni, double dhi, const double *q_air, double activity, const double *occupants,
+                  int internal_gains, int people, double later)
+{
+    int k;
+    if (vector_begin(md, z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, internal_gains, people, later, &k,
+                     md->airflow))
+        return 1;
+    if (md->envelope)
+        faces(md, z, 1, md->t_nodes);
+    vector_end(md, z, k, md->airflow, md->t_nodes, activity, occupants);
     return 0;
 }
 
@@ -1140,10 +1307,7 @@ __attribute__((target("avx2"))) static void columns_avx2(const double *restrict 
 static void columns(const double *mt, const double *z, int stride, int count, int n, int rows, int copies,
                     double *y)
 {
-    static int avx2 = -1;
-    if (avx2 < 0)
-        avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
-    if (avx2)
+    if (has_avx2())
         columns_avx2(mt, z, stride, count, n, rows, copies, y);
     else
         columns_baseline(mt, z, stride, count, n, rows, copies, y);
@@ -1159,9 +1323,7 @@ static void held_apply(bear_model *md, int h, const double *zc, int copies, int 
 {
     int n = md->n, wide = md->wide;
     double *f = md->y2;
-    for (int c = 0; c < copies; c++)
-        for (int k = 0; k < n; k++)
-            f[(size_t)c * n + k] = csr_row(&md->D, k, zc + (size_t)c * wide);
+    csr_copies(md, &md->D, n, wide, zc, (size_t)wide, copies, f, (size_t)n);
     columns(md->held_PhiT + (size_t)h * n * n, f, n, n, n, rows, copies, x_next);
     for (int c = 0; c < copies; c++)
         for (int i = 0; i < rows; i++)
@@ -1187,14 +1349,14 @@ static int direct_rows(bear_model *md, double dt, const double *zc, int copies, 
     return 0;
 }
 
-/* zc (wide): the compact step vector of z, z up to the occupants' entry, then the heat per state node. */
-static void compact(const bear_model *md, const double *z, double *zc)
+/* zc (copies x wide): the compact step vectors of `copies` (<= BLOCK) vectors z (copies x size), z up to the
+ * occupants' entry, then the heat per state node. */
+static void compact(bear_model *md, const double *z, int copies, double *zc)
 {
-    int n = md->n, lead = n + 4;
-    memcpy(zc, z, (size_t)lead * sizeof(double));
-    const double *tail = z + lead;
-    for (int k = 0; k < n; k++)
-        zc[lead + k] = csr_row(&md->heat, k, tail);
+    int n = md->n, lead = n + 4, wide = md->wide, size = md->size;
+    for (int c = 0; c < copies; c++)
+        memcpy(zc + (size_t)c * wide, z + (size_t)c * size, (size_t)lead * sizeof(double));
+    csr_copies(md, &md->heat, n, md->tail, z + lead, (size_t)size, copies, zc + lead, (size_t)wide);
 }
 
 /* x_next (copies x n) = F(dt) zc for `copies` (<= BLOCK) compact vectors: the held Phi (`held_apply`), the Pade
@@ -1229,7 +1391,7 @@ int bear_step(bear_model *md, double dt, double t, const double *x, double t_out
     if (vector(md, md->z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains,
                people, 0.0))
         return 1;
-    compact(md, md->z, md->zc);
+    compact(md, md->z, 1, md->zc);
     return apply(md, dt, md->zc, 1, x_next);
 }
 
@@ -1337,7 +1499,7 @@ int bear_step_ramp(bear_model *md, double dt, double t, const double *x, double 
     if (vector(md, md->z, t, x, t_out, t_ground, ghi, dni, dhi, q_air, activity, occupants, internal_gains,
                people, 0.0))
         return 1;
-    compact(md, md->z, md->zc);
+    compact(md, md->z, 1, md->zc);
     if (apply(md, dt, md->zc, 1, md->x_held))
         return 1;
     /* the predictor, with the end vector at the start state, then the corrector, at the predicted end state
@@ -1347,7 +1509,7 @@ int bear_step_ramp(bear_model *md, double dt, double t, const double *x, double 
         if (vector(md, md->z_end, t, at, end[0], t_ground, end[1], end[2], end[3], q_air, activity, occupants,
                    internal_gains, people, dt))
             return 1;
-        compact(md, md->z_end, md->zc_end);
+        compact(md, md->z_end, 1, md->zc_end);
         for (int j = 0; j < cols; j++)
             md->zc_end[n + j] -= md->zc[n + j];
         memcpy(md->x_end, md->x_held, (size_t)n * sizeof(double));
@@ -1383,14 +1545,21 @@ int bear_step_batch(bear_model *md, double dt, int copies, const double *t, cons
      * x_next may be x */
     for (int first = 0; first < copies; first += BLOCK) {
         int count = copies - first < BLOCK ? copies - first : BLOCK;
-        for (int c = first; c < first + count; c++) {
-            const double *wc = weather + (size_t)c * 5;
-            if (vector(md, md->z, t[c], x + (size_t)c * n, wc[0], wc[1], wc[2], wc[3], wc[4],
-                       q_air ? q_air + (size_t)c * m : NULL, activity[c],
-                       occupants ? occupants + (size_t)c * m : NULL, internal_gains, people, 0.0))
+        int hours[BLOCK];
+        for (int c = 0; c < count; c++) {
+            const double *wc = weather + (size_t)(first + c) * 5;
+            if (vector_begin(md, md->z + (size_t)c * md->size, t[first + c], x + (size_t)(first + c) * n, wc[0],
+                             wc[1], wc[2], wc[3], wc[4], q_air ? q_air + (size_t)(first + c) * m : NULL,
+                             internal_gains, people, 0.0, hours + c, md->airflow + (size_t)c * m))
                 return 1;
-            compact(md, md->z, md->zc + (size_t)(c - first) * md->wide);
         }
+        if (md->envelope)
+            faces(md, md->z, count, md->t_nodes);
+        for (int c = 0; c < count; c++)
+            vector_end(md, md->z + (size_t)c * md->size, hours[c], md->airflow + (size_t)c * m,
+                       md->t_nodes + (size_t)c * md->n_rows, activity[first + c],
+                       occupants ? occupants + (size_t)(first + c) * m : NULL);
+        compact(md, md->z, count, md->zc);
         if (apply(md, dt, md->zc, count, x_next + (size_t)first * n))
             return 1;
     }
@@ -1463,7 +1632,7 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], q_other, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
-    compact(md, md->z, md->zc);
+    compact(md, md->z, 1, md->zc);
     int modal = direct_rows(md, dt, md->zc, 1, m, free_t);
     if (modal < 0 || (modal && apply(md, dt, md->zc, 1, free_t)))
         return 1;
@@ -1516,7 +1685,7 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
     if (vector(md, md->z, t, x, site[0], site[1], site[2], site[3], site[4], w->more, site[5], occupants,
                internal_gains, 1, 0.0))
         return 1;
-    compact(md, md->z, md->zc_end);
+    compact(md, md->z, 1, md->zc_end);
     if (!modal)
         return direct_rows(md, dt, md->zc_end, 1, n, x) != 0;
     /* the heated step is the free one and F times the change of the compact vector, which only the heat of
