@@ -56,6 +56,8 @@ typedef struct {
 typedef struct {
     const int32_t *indptr, *indices;
     const double *data;
+    int32_t *order; /* the rows by their entry count: rows of one length in a run, whose loops the branch predictor
+                     * learns (in the block's order, the end of each row's loop was a mispredicted branch) */
 } csr;
 
 struct bear_model {
@@ -204,6 +206,22 @@ static int open_csr(bear_model *md, const char *name, const char *what, int rows
     for (long k = 0; k < nnz; k++)
         if (out->indices[k] < 0 || out->indices[k] >= cols)
             return fail(md, "data block: %s column %d out of range", what, out->indices[k]);
+    int32_t longest = 0;
+    for (int r = 0; r < rows; r++)
+        longest = out->indptr[r + 1] - out->indptr[r] > longest ? out->indptr[r + 1] - out->indptr[r] : longest;
+    out->order = malloc(((size_t)rows + 1) * sizeof(int32_t));
+    int32_t *first = calloc((size_t)longest + 2, sizeof(int32_t));
+    if (out->order == NULL || first == NULL) {
+        free(first);
+        return fail(md, "out of memory");
+    }
+    for (int r = 0; r < rows; r++) /* a counting sort, stable */
+        first[out->indptr[r + 1] - out->indptr[r] + 1]++;
+    for (int32_t l = 0; l <= longest; l++)
+        first[l + 1] += first[l];
+    for (int r = 0; r < rows; r++)
+        out->order[first[out->indptr[r + 1] - out->indptr[r]]++] = r;
+    free(first);
     return 0;
 }
 
@@ -228,7 +246,8 @@ static double csr_row(const csr *a, int r, const double *x)
  * (BLOCK lanes, `lanes`), every copy's sum that of csr_row in the same order, so the same numbers. */
 #define CSR_LANES_BODY                                                                                         \
     {                                                                                                          \
-        for (int r = 0; r < rows; r++) {                                                                       \
+        for (int i = 0; i < rows; i++) {                                                                       \
+            int r = a->order[i];                                                                               \
             double acc0[BLOCK] = {0.0}, acc1[BLOCK] = {0.0}, acc2[BLOCK] = {0.0}, acc3[BLOCK] = {0.0};         \
             int32_t e = a->indptr[r], end = a->indptr[r + 1];                                                  \
             for (; e + 4 <= end; e += 4) {                                                                     \
@@ -279,8 +298,8 @@ static void csr_copies(bear_model *md, const csr *a, int rows, int cols, const d
                        int copies, double *y, size_t ystride)
 {
     if (copies == 1) {
-        for (int r = 0; r < rows; r++)
-            y[r] = csr_row(a, r, x);
+        for (int i = 0; i < rows; i++)
+            y[a->order[i]] = csr_row(a, a->order[i], x);
         return;
     }
     double *xt = md->lanes;
@@ -542,6 +561,10 @@ void bear_close(bear_model *md)
         free(md->pade_cache[i].a);
         free(md->ramp_cache[i].a);
     }
+    free(md->face.order);
+    free(md->H.order);
+    free(md->heat.order);
+    free(md->D.order);
     free(md->occupied);
     free(md->f_conv);
     free(md->t_nodes);
