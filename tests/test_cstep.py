@@ -246,8 +246,8 @@ def test_bad_blocks_and_steps_are_refused_with_a_reason():
         CKernel(pack({k: v for k, v in entries.items() if k != "H_data"}))
     with pytest.raises(ValueError, match="air balance column 99999 out of range"):
         CKernel(pack({**entries, "H_indices": np.full_like(entries["H_indices"], 99999)}))
-    with pytest.raises(ValueError, match="'A' is float64 3x3"):
-        CKernel(pack({**entries, "A": np.eye(3)}))
+    with pytest.raises(ValueError, match="'spread' is float64 3x3"):
+        CKernel(pack({**entries, "spread": np.eye(3)}))
     block = bytearray(model_block(model))
     block[8] = 9  # version
     with pytest.raises(ValueError, match="version 9"):

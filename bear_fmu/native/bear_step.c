@@ -70,7 +70,7 @@ struct bear_model {
                      * size - n - 4 heat entries of z map to its last n through the heat map */
     csr heat; /* the heat map: z's heat entries -> heat per state node */
     int off[BEAR_N_BLOCKS], len[BEAR_N_BLOCKS];
-    const double *full_occ, *A, *Bc, *spread, *held_dt, *held_Phi;
+    const double *full_occ, *spread, *held_dt, *held_Phi;
     csr D; /* [A | Bc] (n x wide) sparse: the compact vector's derivative dx/dt = D zc */
     const double *lam, *V, *Vinv, *Q;
     /* envelope */
@@ -468,8 +468,6 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
         md->wide = 2 * n + 4;
         md->tail = md->size - n - 4;
         md->full_occ = required(md, "full_occ", 0, m, 1, &bad);
-        md->A = required(md, "A", 0, n, n, &bad);
-        md->Bc = required(md, "Bc", 0, n, cols, &bad);
         md->spread = required(md, "spread", 0, n, m, &bad);
         if (md->n_held > 0) {
             md->held_dt = required(md, "held_dt", 0, md->n_held, 1, &bad);
@@ -1155,19 +1153,23 @@ static int expm(double *s, int p)
     return status;
 }
 
+/* s's first n rows, first wide columns (row stride p): D dt = [A | Bc] dt, the continuous model over the step (the
+ * rest of s left as it is, zero). */
+static void derivative_times(const bear_model *md, double dt, double *s, int p)
+{
+    for (int i = 0; i < md->n; i++)
+        for (int32_t e = md->D.indptr[i]; e < md->D.indptr[i + 1]; e++)
+            s[(size_t)i * p + md->D.indices[e]] = md->D.data[e] * dt;
+}
+
 /* F of the step dt from the continuous model: expm([[A, Bc], [0, 0]] dt)'s first n rows. */
 static int pade_transition(bear_model *md, double dt, double *F)
 {
-    int n = md->n, p = md->wide, cols = p - n;
+    int n = md->n, p = md->wide;
     double *s = calloc((size_t)p * p, sizeof(double));
     if (s == NULL)
         return fail(md, "out of memory");
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++)
-            s[(size_t)i * p + j] = md->A[(size_t)i * n + j] * dt;
-        for (int j = 0; j < cols; j++)
-            s[(size_t)i * p + n + j] = md->Bc[(size_t)i * cols + j] * dt;
-    }
+    derivative_times(md, dt, s, p);
     int status = expm(s, p);
     if (!status)
         memcpy(F, s, (size_t)n * p * sizeof(double));
@@ -1432,12 +1434,7 @@ static const double *pade_ramp(bear_model *md, double dt)
         double *s = calloc((size_t)p * p, sizeof(double));
         int status = s == NULL;
         if (!status) {
-            for (int i = 0; i < n; i++) {
-                for (int j = 0; j < n; j++)
-                    s[(size_t)i * p + j] = md->A[(size_t)i * n + j] * dt;
-                for (int j = 0; j < cols; j++)
-                    s[(size_t)i * p + n + j] = md->Bc[(size_t)i * cols + j] * dt;
-            }
+            derivative_times(md, dt, s, p);
             for (int j = 0; j < cols; j++)
                 s[(size_t)(n + j) * p + n + cols + j] = 1.0;
             status = expm(s, p);

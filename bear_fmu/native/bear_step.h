@@ -17,7 +17,7 @@
 extern "C" {
 #endif
 
-#define BEAR_BLOCK_VERSION 3
+#define BEAR_BLOCK_VERSION 4
 
 /* The blocks of z, in the order of stepvector.BLOCKS; the data block's "layout" entry gives each block's first
  * index and size. */

@@ -6,12 +6,12 @@ uint64 byte offset from the block's start; then the entries' data, each 8-byte a
 (`bear_step.c`) looks entries up by name and refuses a block whose version or sizes it does not know.
 
 What goes in is what the numpy step uses, as it uses it (`Step` and `EnvelopeGains`), so the two agree to
-round-off: the step's heat map (sparse), the continuous model (A, Bc over the compact step vector [x, weather,
-q_nl, heat per state node]) with its modal decomposition for any step size, and for some step sizes the hold's
-integral Phi (`discretize.hold_integral`): F = [I + Phi A | Phi Bc] with the heat map folded in, as
-`step.transition` has it, which the C step applies as x + Phi (D zc) with D = [A | Bc] (sparse, its own entry),
-reading Phi (n x n) where F would be n x (2n + 4) and, folded, far wider; under the envelope physics the hourly
-tables and coefficients.
+round-off: the step's heat map (sparse), the continuous model D = [A | Bc] over the compact step vector [x,
+weather, q_nl, heat per state node] (sparse; the C step's Pade exponential unpacks it) with its modal
+decomposition for any step size, and for some step sizes the hold's integral Phi (`discretize.hold_integral`):
+F = [I + Phi A | Phi Bc] with the heat map folded in, as `step.transition` has it, which the C step applies as
+x + Phi (D zc), reading Phi (n x n) where F would be n x (2n + 4) and, folded, far wider; under the envelope
+physics the hourly tables and coefficients. (Version 4: A and Bc are no longer dense entries of their own.)
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from ..model.step import heat_map
 from ..model.statespace import N_WEATHER_INPUTS
 
 MAGIC = b"BEARBLK1"
-VERSION = 3
+VERSION = 4
 NAME_BYTES = 24
 ENTRY = struct.Struct("<24sIIIIQ")
 HEAD = struct.Struct("<8sII")
@@ -116,7 +116,6 @@ def model_entries(model: BuildingModel, held_dt: tuple[float, ...] = (3600.0,)) 
                          dtype=np.int32),
         "layout": layout_table(model),
         "full_occ": np.asarray(model.full_occ, dtype=float),
-        "A": model.ss.A, "Bc": bc,
         **_csr("heat", heat_map(model)),
         **_csr("D", np.hstack([model.ss.A, bc])),  # the compact vector's derivative, which a held step takes
         "spread": model.zone_spread(),
