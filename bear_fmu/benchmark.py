@@ -240,6 +240,17 @@ def fmu_year_s(path: Path, budget: Budget) -> list[float]:
     return _timed(lambda: simulate(path, stop=stop, step=3600.0), budget.repeats)
 
 
+def fmu_year_floor_s(path: Path, budget: Budget) -> list[float]:
+    """Per-repeat seconds of `fmu_year_s`'s run with FMPy's doStep not calling the FMU: what simulate_fmu costs
+    around the FMU's steps (extracting and instantiating it, its loop, reading every output at every step)."""
+    from unittest import mock
+
+    from fmpy.fmi2 import FMU2Slave
+
+    with mock.patch.object(FMU2Slave, "doStep", lambda self, *args, **kwargs: None):
+        return fmu_year_s(path, budget)
+
+
 def bench_fmu(models: dict, budget: Budget) -> list[Row]:
     """The FMU of each building in both runtimes: a year through simulate_fmu and one FMPy step."""
     from fmu_build import fmu_for
@@ -424,6 +435,8 @@ def bench_envelope(models: dict, budget: Budget) -> list[Row]:
                              fmu_step_us(path, budget), 1.0, budget.bear_us, budget.bear_label))
             rows.append(_row("envelope", case, f"FMU's first step at a new step size ({runtime})", "ms",
                              fmu_new_size_ms(path)))
+        rows.append(_row("envelope", case, f"FMPy's own cost of the hourly {span} (the c FMU's doStep not called)",
+                         "s", fmu_year_floor_s(fmu_for(spec, "Hot_Dry", settings, runtime="c"), budget)))
     return rows
 
 

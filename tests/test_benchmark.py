@@ -35,7 +35,8 @@ def test_quick_benchmark_produces_every_row(tmp_path):
                                                   *(f"FMPy step, all inputs set, all outputs read ({r})"
                                                     for r in benchmark.ENVELOPE_RUNTIMES),
                                                   *(f"FMU's first step at a new step size ({r})"
-                                                    for r in benchmark.ENVELOPE_RUNTIMES)}
+                                                    for r in benchmark.ENVELOPE_RUNTIMES),
+                                                  "FMPy's own cost of the hourly week (the c FMU's doStep not called)"}
     for n in benchmark.SCALING_ZONES:
         assert ("scaling", f"grid, {n} zones", "model step") in keys
         assert ("scaling", f"grid, {n} zones", "FMU step (pythonfmu)") in keys
