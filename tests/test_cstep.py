@@ -352,6 +352,27 @@ def test_the_c_step_is_clean_under_a_sanitizer_and_valgrind(tmp_path, specs, san
         assert _relative(got[len(want):], heat.ravel()) <= 1e-11 and (heat > 0).any()
 
 
+def test_the_baseline_build_gives_the_run_time_choice_s_numbers(tmp_path, specs):
+    """The step built for x86-64's baseline alone (-DBEAR_BASELINE_ONLY) prints what the default build prints, to
+    the last digit, on the envelope's held, modal and batch steps and its ideal controller: the AVX2 loops chosen
+    at run time (where the processor has them) are the same operations in the same order. Where the processor
+    lacks AVX2 or the compiler is not GCC or Clang on x86-64 both builds are the baseline."""
+    model = BuildingModel(specs("OfficeSmall"), ModelSettings(physics="envelope"))
+    path, rows = tmp_path / "block.bin", tmp_path / "rows.txt"
+    path.write_bytes(pack(model_entries(model, (900.0,))))
+    response = model.stepper(900.0).response_rows
+    np.savetxt(rows, np.concatenate([[response.shape[1]], response.T.ravel()]), fmt="%.17g")
+    printed = []
+    for flags, name in ((["-O3"], "default"), (["-O3", "-DBEAR_BASELINE_ONLY"], "baseline")):
+        folder = tmp_path / name
+        folder.mkdir()
+        exe = _compile(folder, flags)
+        result = subprocess.run([str(exe), str(path), "48", "900", "1234.5", str(rows)], capture_output=True,
+                                text=True, check=True)
+        printed.append(result.stdout)
+    assert printed[0] == printed[1] and len(printed[0].split()) > model.n_states
+
+
 def _sanitized(tmp_path: Path, sanitizer: str, driver: Path = DRIVER,
                sources: tuple[str, ...] = ("bear_step.c",)) -> tuple[Path, list[str]]:
     """A driver built for AddressSanitizer and UBSan, or for valgrind, and the command prefix that runs it."""

@@ -14,6 +14,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* AVX2 clones of the hot loops, chosen at run time, where the compiler can make them (GCC and Clang on x86-64):
+ * the same operations in the same order as the baseline's, so the same numbers. BEAR_BASELINE_ONLY builds
+ * without them (tests/test_cstep.py compares the two). */
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(BEAR_BASELINE_ONLY)
+#define BEAR_AVX2 1
+#else
+#define BEAR_AVX2 0
+#endif
+
 #define NAME_BYTES 24
 #define HEAD_BYTES 16
 #define ENTRY_BYTES 48
@@ -24,7 +33,8 @@
 #define H_CONV_MIN 0.1 /* W/m2K: envelope.H_CONV_MIN */
 #define MODAL_CACHE 32 /* step sizes whose modal factors are kept (recomputing one costs n exponentials) */
 #define PADE_CACHE 4   /* step sizes whose Pade F is kept */
-#define BLOCK 8        /* copies of a batch sharing each pass over F (their vectors fit in L1 beside a column) */
+#define BLOCK 8 /* copies of a batch sharing each pass over a matrix (their vectors fit in L1 beside a column;
+                 * a sparse row's lanes, csr_copies) */
 #define RAMP_SERIES 1e-2 /* |lambda dt| below which the ramp's factor is its series (discretize._SERIES) */
 
 /* occupancy.py: EnergyPlus's sensible heat polynomial */
@@ -277,7 +287,7 @@ static double csr_row(const csr *a, int r, const double *x)
 static void csr_lanes_baseline(const csr *a, int rows, const double *restrict xt, int copies,
                                double *restrict y, size_t ystride) CSR_LANES_BODY
 
-#if defined(__GNUC__) && defined(__x86_64__)
+#if BEAR_AVX2
 static int has_avx2(void)
 {
     static int avx2 = -1;
@@ -310,7 +320,7 @@ static void csr_copies(bear_model *md, const csr *a, int rows, int cols, const d
         for (int c = copies; c < BLOCK; c++)
             lane[c] = 0.0;
     }
-#if defined(__GNUC__) && defined(__x86_64__)
+#if BEAR_AVX2
     if (has_avx2()) {
         csr_lanes_avx2(a, rows, xt, copies, y, ystride);
         return;
@@ -607,7 +617,7 @@ const double *bear_spread(const bear_model *md) { return md->spread; }
 #else
 #define BEAR_OPTIMISED "not optimised"
 #endif
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__AVX2__)
+#if BEAR_AVX2 && !defined(__AVX2__)
 #define BEAR_DISPATCH ", AVX2 where the processor has it"
 #else
 #define BEAR_DISPATCH ""
@@ -731,7 +741,7 @@ static void film_conductances_baseline(const bear_model *md, int k, const double
                                        const double *restrict across, double *restrict root,
                                        double *restrict s) FILM_BODY
 
-#if defined(__GNUC__) && defined(__x86_64__)
+#if BEAR_AVX2
 __attribute__((target("avx2"))) static void film_conductances_avx2(const bear_model *md, int k,
                                                                    const double *restrict t_face,
                                                                    const double *restrict across,
@@ -741,7 +751,7 @@ __attribute__((target("avx2"))) static void film_conductances_avx2(const bear_mo
 
 static void film_conductances(bear_model *md, int k, const double *t_face, const double *across, double *s)
 {
-#if defined(__GNUC__) && defined(__x86_64__)
+#if BEAR_AVX2
     if (has_avx2()) {
         film_conductances_avx2(md, k, t_face, across, md->root, s);
         return;
@@ -1321,7 +1331,7 @@ int bear_transition(bear_model *md, double dt, double *F)
 static void columns_baseline(const double *restrict mt, const double *restrict z, int stride, int count, int n,
                              int rows, int copies, double *restrict y) COLUMNS_BODY
 
-#if defined(__GNUC__) && defined(__x86_64__)
+#if BEAR_AVX2
 /* The same loops compiled for AVX2 where the processor has it (checked at run time, so that the library
  * assumes nothing beyond x86-64's baseline): twice the lanes, the same operations in the same order (ISO C
  * forbids contracting them into fused multiply-adds), so the same numbers. */
