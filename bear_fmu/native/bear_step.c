@@ -23,6 +23,20 @@
 #define BEAR_AVX2 0
 #endif
 
+#if BEAR_AVX2
+static int has_avx2(void)
+{
+    static int avx2 = -1;
+    if (avx2 < 0)
+        avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
+    return avx2;
+}
+/* name's AVX2 clone where the processor has AVX2, else its baseline (both made from one body) */
+#define CHOSEN(name) (has_avx2() ? name##_avx2 : name##_baseline)
+#else
+#define CHOSEN(name) name##_baseline
+#endif
+
 #define NAME_BYTES 24
 #define HEAD_BYTES 16
 #define ENTRY_BYTES 48
@@ -54,11 +68,13 @@ typedef struct {
     unsigned long used;
 } cached;
 
-/* The ideal controller's workspace (band_ready): the zones' response b and its solve (m x m), what one more W
- * changes in z's air and films, the free end state (n). */
+/* The ideal controller's workspace (band_ready): the zones' response b_t (m x m, transposed: b_t[j * m + i] is
+ * zone i's change per W at zone j) and its solve, what one more W changes in z's air and films, the free end
+ * state (n). */
 typedef struct {
-    double *b, *b_t, *a, *rhs, *target, *more, *d_air, *d_film, *free_t;
-    int *idx, *zone_films, *zone_first; /* the inside films zone by zone (ascending), zone a's from zone_first[a] */
+    double *b_t, *a, *rhs, *target, *more, *d_air, *d_film, *free_t;
+    int *idx;
+    int32_t *zone_films, *zone_first; /* the inside films zone by zone (ascending), zone a's from zone_first[a] */
     unsigned char *on;
 } band_work;
 
@@ -193,6 +209,25 @@ static void transpose(const double *a, double *t, int rows, int cols)
 
 /* The matrix `name` of `rows` rows and `cols` columns in compressed rows (entries name_indptr, name_indices,
  * name_data), checked; `what` names it in messages. */
+/* order (count): 0 .. count - 1 stably sorted by key (each in [0, buckets)); first (buckets + 1, NULL: not
+ * wanted): where each key's run starts in order, first[buckets] = count. 1 if out of memory. */
+static int sort_by_key(const int32_t *key, int count, int buckets, int32_t *order, int32_t *first)
+{
+    int32_t *start = calloc((size_t)buckets + 1, sizeof(int32_t));
+    if (start == NULL)
+        return 1;
+    for (int i = 0; i < count; i++)
+        start[key[i] + 1]++;
+    for (int b = 0; b < buckets; b++)
+        start[b + 1] += start[b];
+    if (first != NULL)
+        memcpy(first, start, ((size_t)buckets + 1) * sizeof(int32_t));
+    for (int i = 0; i < count; i++)
+        order[start[key[i]]++] = i;
+    free(start);
+    return 0;
+}
+
 static int open_csr(bear_model *md, const char *name, const char *what, int rows, int cols, csr *out)
 {
     char key[NAME_BYTES + 16];
@@ -216,23 +251,15 @@ static int open_csr(bear_model *md, const char *name, const char *what, int rows
     for (long k = 0; k < nnz; k++)
         if (out->indices[k] < 0 || out->indices[k] >= cols)
             return fail(md, "data block: %s column %d out of range", what, out->indices[k]);
-    int32_t longest = 0;
-    for (int r = 0; r < rows; r++)
-        longest = out->indptr[r + 1] - out->indptr[r] > longest ? out->indptr[r + 1] - out->indptr[r] : longest;
+    int32_t longest = 0, *length = malloc(((size_t)rows + 1) * sizeof(int32_t));
     out->order = malloc(((size_t)rows + 1) * sizeof(int32_t));
-    int32_t *first = calloc((size_t)longest + 2, sizeof(int32_t));
-    if (out->order == NULL || first == NULL) {
-        free(first);
-        return fail(md, "out of memory");
+    for (int r = 0; length != NULL && r < rows; r++) {
+        length[r] = out->indptr[r + 1] - out->indptr[r];
+        longest = length[r] > longest ? length[r] : longest;
     }
-    for (int r = 0; r < rows; r++) /* a counting sort, stable */
-        first[out->indptr[r + 1] - out->indptr[r] + 1]++;
-    for (int32_t l = 0; l <= longest; l++)
-        first[l + 1] += first[l];
-    for (int r = 0; r < rows; r++)
-        out->order[first[out->indptr[r + 1] - out->indptr[r]]++] = r;
-    free(first);
-    return 0;
+    bad = length == NULL || out->order == NULL || sort_by_key(length, rows, longest + 1, out->order, NULL);
+    free(length);
+    return bad ? fail(md, "out of memory") : 0;
 }
 
 /* Row r of a sparse matrix times x, in four partial sums: one sum would wait on each addition's latency (a
@@ -288,14 +315,6 @@ static void csr_lanes_baseline(const csr *a, int rows, const double *restrict xt
                                double *restrict y, size_t ystride) CSR_LANES_BODY
 
 #if BEAR_AVX2
-static int has_avx2(void)
-{
-    static int avx2 = -1;
-    if (avx2 < 0)
-        avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
-    return avx2;
-}
-
 /* compiled for AVX2 as `columns_avx2` is, chosen at run time */
 __attribute__((target("avx2"))) static void csr_lanes_avx2(const csr *a, int rows, const double *restrict xt,
                                                            int copies, double *restrict y,
@@ -320,13 +339,7 @@ static void csr_copies(bear_model *md, const csr *a, int rows, int cols, const d
         for (int c = copies; c < BLOCK; c++)
             lane[c] = 0.0;
     }
-#if BEAR_AVX2
-    if (has_avx2()) {
-        csr_lanes_avx2(a, rows, xt, copies, y, ystride);
-        return;
-    }
-#endif
-    csr_lanes_baseline(a, rows, xt, copies, y, ystride);
+    CHOSEN(csr_lanes)(a, rows, xt, copies, y, ystride);
 }
 
 static int open_envelope(bear_model *md)
@@ -542,7 +555,6 @@ bear_model *bear_open(const void *block, size_t size, char *error, size_t error_
 
 static void band_release(band_work *w)
 {
-    free(w->b);
     free(w->b_t);
     free(w->a);
     free(w->rhs);
@@ -751,13 +763,7 @@ __attribute__((target("avx2"))) static void film_conductances_avx2(const bear_mo
 
 static void film_conductances(bear_model *md, int k, const double *t_face, const double *across, double *s)
 {
-#if BEAR_AVX2
-    if (has_avx2()) {
-        film_conductances_avx2(md, k, t_face, across, md->root, s);
-        return;
-    }
-#endif
-    film_conductances_baseline(md, k, t_face, across, md->root, s);
+    CHOSEN(film_conductances)(md, k, t_face, across, md->root, s);
 }
 
 /* gains._film_heat: each face's film correction at the hour k (-1: no schedules), the zones' airflow beyond the
@@ -780,10 +786,11 @@ static void film_heat(bear_model *md, double *z, int k, const double *airflow, c
         double *total = md->zone_a, *num = md->zone_b, *t_air = md->zone_c;
         for (int j = 0; j < md->n_c; j++)
             films[j] = 0.0;
+        csr_copies(md, &md->H, md->m, md->size, z, (size_t)md->size, 1, t_air, (size_t)md->m);
         for (int a = 0; a < md->m; a++) {
             double flow = airflow ? airflow[a] : 0.0;
             total[a] = flow;
-            num[a] = md->g_air[a] * csr_row(&md->H, a, z) + flow * t_out;
+            num[a] = md->g_air[a] * t_air[a] + flow * t_out;
         }
         for (int i = 0; i < n_in; i++) { /* only the films adding conductance settle with the air */
             double settle = s[i] > 0.0 ? s[i] : 0.0;
@@ -829,13 +836,12 @@ int bear_people_heat(bear_model *md, double t, const double *t_air, double *heat
     return 0;
 }
 
-/* gains.EnvelopeGains.fill up to the films: the sources and, with schedules, the hour *k and the zones' airflow
- * beyond the matrix's dg (m, W/K); z's state, weather and air heat being set. */
+/* gains.EnvelopeGains.fill up to the films: the sources and, with schedules, the hour *k (0 on entry) and the
+ * zones' airflow beyond the matrix's dg (m, W/K); z's state, weather and air heat being set. */
 static int fill_sources(bear_model *md, double *z, double t, double dni, double dhi, int internal_gains, int people,
                         double later, int *k, double *dg)
 {
     int m = md->m, w = md->off[BEAR_BLOCK_WEATHER];
-    *k = 0;
     if (md->has_sun) {
         double ghi = z[w + 2];
         if (!md->has_solar) {
@@ -910,10 +916,10 @@ static void fill_films(bear_model *md, double *z, int k, const double *dg, const
     for (int a = 0; a < m; a++)
         share[a] = dg[a] * md->g_air[a] / (md->g_air[a] + dg[a]);
     /* The air nodes' own balance without the extra airflow gives T_0 (gains.py's module docstring). */
-    for (int a = 0; a < m; a++) {
-        double t0 = csr_row(&md->H, a, z);
-        md->zone_c[a] = share[a] * (t_out - t0);
-    }
+    double *t0 = md->zone_c;
+    csr_copies(md, &md->H, m, md->size, z, (size_t)md->size, 1, t0, (size_t)m);
+    for (int a = 0; a < m; a++)
+        md->zone_c[a] = share[a] * (t_out - t0[a]);
     for (int a = 0; a < m; a++)
         air[a] += md->zone_c[a];
 }
@@ -1339,17 +1345,13 @@ __attribute__((target("avx2"))) static void columns_avx2(const double *restrict 
                                                           int stride, int count, int n, int rows, int copies,
                                                           double *restrict y) COLUMNS_BODY
 
+#endif
+
 static void columns(const double *mt, const double *z, int stride, int count, int n, int rows, int copies,
                     double *y)
 {
-    if (has_avx2())
-        columns_avx2(mt, z, stride, count, n, rows, copies, y);
-    else
-        columns_baseline(mt, z, stride, count, n, rows, copies, y);
+    CHOSEN(columns)(mt, z, stride, count, n, rows, copies, y);
 }
-#else
-#define columns columns_baseline
-#endif
 
 /* x_next's first `rows` entries of each of `copies` (<= BLOCK) compact vectors zc of a held step h: zc's state
  * + Phi (D zc), as A_d = I + Phi A and B_d = Phi Bc (Phi the integral of expm(A s) over the step): Phi is n x n
@@ -1601,8 +1603,8 @@ int bear_step_batch(bear_model *md, double dt, int copies, const double *t, cons
 #define BAND_TOLERANCE 1e-9 /* K: compare.BAND_TOLERANCE, how far past the band a zone left out may end */
 
 /* compare._band_heat: q (m, W) putting the controlled zones at the band's nearest bound where their free end-of-step
- * temperature leaves it, the zones out of band solved together on b (m x m, degC per W), re-checking the others
- * until none is out. */
+ * temperature leaves it, the zones out of band solved together on the response b (m x m, degC per W; w->b_t its
+ * transpose), re-checking the others until none is out. */
 static int band_heat(bear_model *md, const double *free_t, const unsigned char *controlled, double heating,
                      double cooling, band_work *w, double *q)
 {
@@ -1622,7 +1624,7 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
             return 0;
         for (int r = 0; r < p; r++) {
             for (int c = 0; c < p; c++)
-                w->a[(size_t)r * p + c] = w->b[(size_t)w->idx[r] * m + w->idx[c]];
+                w->a[(size_t)r * p + c] = w->b_t[(size_t)w->idx[c] * m + w->idx[r]];
             w->rhs[r] = w->target[w->idx[r]] - free_t[w->idx[r]];
         }
         if (solve(w->a, w->rhs, p, 1))
@@ -1633,7 +1635,7 @@ static int band_heat(bear_model *md, const double *free_t, const unsigned char *
         for (int i = 0; i < m; i++) {
             double after = free_t[i];
             for (int j = 0; j < m; j++)
-                after += w->b[(size_t)i * m + j] * q[j];
+                after += w->b_t[(size_t)j * m + i] * q[j];
             if (controlled[i] && !w->on[i] && (after < heating - BAND_TOLERANCE || after > cooling + BAND_TOLERANCE)) {
                 w->target[i] = after < heating ? heating : cooling;
                 w->on[i] = 1;
@@ -1696,7 +1698,6 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
                     bt[i] += r[i] * d;
             }
         }
-        transpose(w->b_t, w->b, m, m);
         if (band_heat(md, free_t, controlled, heating, cooling, w, q))
             return 1;
         for (int a = 0; a < m; a++)
@@ -1733,10 +1734,9 @@ static int ideal_step(bear_model *md, double dt, double t, double *x, const doub
 static int band_ready(bear_model *md)
 {
     band_work *w = &md->band;
-    if (w->b != NULL)
+    if (w->b_t != NULL)
         return 0;
     int m = md->m, bad = 0;
-    w->b = alloc((size_t)m * m, &bad);
     w->b_t = alloc((size_t)m * m, &bad);
     w->a = alloc((size_t)m * m, &bad);
     w->rhs = alloc((size_t)m, &bad);
@@ -1747,19 +1747,11 @@ static int band_ready(bear_model *md)
     w->free_t = alloc((size_t)md->n, &bad);
     w->idx = malloc((size_t)m * sizeof *w->idx);
     w->zone_films = malloc((size_t)(md->n_in ? md->n_in : 1) * sizeof *w->zone_films);
-    w->zone_first = calloc((size_t)m + 1, sizeof *w->zone_first);
+    w->zone_first = malloc(((size_t)m + 1) * sizeof *w->zone_first);
     w->on = malloc((size_t)m);
-    if (!bad && w->idx != NULL && w->zone_films != NULL && w->zone_first != NULL && w->on != NULL) {
-        for (int f = 0; f < md->n_in; f++) /* counted, then placed in ascending order (idx as each zone's fill) */
-            w->zone_first[md->films_air[f] + 1]++;
-        for (int a = 0; a < m; a++) {
-            w->zone_first[a + 1] += w->zone_first[a];
-            w->idx[a] = w->zone_first[a];
-        }
-        for (int f = 0; f < md->n_in; f++)
-            w->zone_films[w->idx[md->films_air[f]]++] = f;
+    if (!bad && w->idx != NULL && w->zone_films != NULL && w->zone_first != NULL && w->on != NULL
+        && !sort_by_key(md->films_air, md->n_in, m, w->zone_films, w->zone_first))
         return 0;
-    }
     band_release(w);
     return fail(md, "out of memory");
 }

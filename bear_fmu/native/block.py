@@ -11,7 +11,7 @@ weather, q_nl, heat per state node] (sparse; the C step's Pade exponential unpac
 decomposition for any step size, and for some step sizes the hold's integral Phi (`discretize.hold_integral`):
 F = [I + Phi A | Phi Bc] with the heat map folded in, as `step.transition` has it, which the C step applies as
 x + Phi (D zc), reading Phi (n x n) where F would be n x (2n + 4) and, folded, far wider; under the envelope
-physics the hourly tables and coefficients. (Version 4: A and Bc are no longer dense entries of their own.)
+physics the hourly tables and coefficients.
 """
 
 from __future__ import annotations
